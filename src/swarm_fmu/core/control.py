@@ -1,0 +1,110 @@
+"""The fast terminal sliding-mode coordination law of the paper (eqs. 11-13, robust form 30-31).
+
+    u_i   = u_i^t + u_i^c
+    u_i^t = -R0_i - P0_i (Q_i + d0_i sgn(s_i))
+    u_i^c = -P0_i (K_i s_i - S_i + Phi_i sgn(s_i))
+
+with the network's per-receiver sums K_i = sum_j k^i_ij, S_i = sum_j k^j_ij s_j(t - T_ij) and
+Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2), so the controller does not depend on the swarm size.
+P0 = J0 G(sigma_e)^-1 uses the nominal inertia J0 (the controller does not know dJ);
+R0 = -omega x J0 omega - J0 (M_e omega_dot_d - omega_e x M_e omega_d);
+Q  = G_dot(sigma_e) omega_e + a sigma_e_dot + b alpha diag(|sigma_e|^(alpha-1)) sigma_e_dot.
+The commanded torque is clipped per component to |u_k| <= u_max.
+
+The law is split in two stages because s_i is needed by the neighbours *before* the torque:
+`tracking()` depends only on the own state and the reference (gives s_i at t_k), `torque()` adds
+the coordination inputs.
+"""
+import math
+from typing import NamedTuple, Optional
+
+from .linalg3 import Mat3, Vec3, sym_eigvals, norm
+from .mrp import relative, dcm, G_times, Ginv_times, Gdot_times, principal_angle
+from .sliding import Manifold, surface, surface_rate_terms
+
+
+class ControlParams(NamedTuple):
+    J0: Mat3                  # nominal inertia, kg m^2
+    manifold: Manifold
+    d0: float                 # switching gain, rad/s^2 (per axis, same on all three)
+    u_max: Optional[float]    # N m per axis; None = no limit
+    boundary_layer: float     # 0 = exact sgn; > 0 = sat(s / boundary_layer)
+
+
+class Tracking(NamedTuple):
+    """Everything at t_k that does not depend on the neighbours."""
+    sigma_e: Vec3       # MRP of B relative to the reference R, short set
+    omega_e: Vec3       # rad/s, body frame
+    s: Vec3             # sliding variable, 1/s
+    feedforward: Vec3   # -R0, N m
+    q: Vec3             # Q, rad/s^2
+    theta_deg: float    # principal error angle, deg
+
+
+def tracking(p: ControlParams, sigma, omega, sigma_d, omega_d, omega_dot_d) -> Tracking:
+    """Error, sliding variable and the own-state terms of the law at one instant."""
+    se = relative(sigma, sigma_d)
+    me = dcm(se)
+    wd_b = (me[0][0] * omega_d[0] + me[0][1] * omega_d[1] + me[0][2] * omega_d[2],
+            me[1][0] * omega_d[0] + me[1][1] * omega_d[1] + me[1][2] * omega_d[2],
+            me[2][0] * omega_d[0] + me[2][1] * omega_d[1] + me[2][2] * omega_d[2])
+    wdd_b = (me[0][0] * omega_dot_d[0] + me[0][1] * omega_dot_d[1] + me[0][2] * omega_dot_d[2],
+             me[1][0] * omega_dot_d[0] + me[1][1] * omega_dot_d[1] + me[1][2] * omega_dot_d[2],
+             me[2][0] * omega_dot_d[0] + me[2][1] * omega_dot_d[1] + me[2][2] * omega_dot_d[2])
+    we = (omega[0] - wd_b[0], omega[1] - wd_b[1], omega[2] - wd_b[2])
+    sed = G_times(se, we)
+    s = surface(p.manifold, se, sed)
+    gd = Gdot_times(se, sed, we)
+    rt = surface_rate_terms(p.manifold, se, sed)
+    q = (gd[0] + rt[0], gd[1] + rt[1], gd[2] + rt[2])
+    J = p.J0
+    w1, w2, w3 = omega
+    h = tuple(J[i][0] * w1 + J[i][1] * w2 + J[i][2] * w3 for i in range(3))
+    # a = M_e omega_dot_d - omega_e x M_e omega_d  (the reference's contribution to omega_e_dot)
+    acc = (wdd_b[0] - (we[1] * wd_b[2] - we[2] * wd_b[1]),
+           wdd_b[1] - (we[2] * wd_b[0] - we[0] * wd_b[2]),
+           wdd_b[2] - (we[0] * wd_b[1] - we[1] * wd_b[0]))
+    ja = tuple(J[i][0] * acc[0] + J[i][1] * acc[1] + J[i][2] * acc[2] for i in range(3))
+    # -R0 = omega x J0 omega + J0 acc
+    ff = ((w2 * h[2] - w3 * h[1]) + ja[0],
+          (w3 * h[0] - w1 * h[2]) + ja[1],
+          (w1 * h[1] - w2 * h[0]) + ja[2])
+    return Tracking(se, we, s, ff, q, math.degrees(principal_angle(se)))
+
+
+def _switch(x: float, width: float) -> float:
+    if width > 0.0:
+        y = x / width
+        return 1.0 if y > 1.0 else (-1.0 if y < -1.0 else y)
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def torque(p: ControlParams, tr: Tracking, K: float, S, Phi: float):
+    """(u_cmd, u): commanded torque and the torque after per-axis saturation (N m)."""
+    s = tr.s
+    g = p.d0 + Phi
+    bl = p.boundary_layer
+    v = tuple(tr.q[k] + g * _switch(s[k], bl) + K * s[k] - S[k] for k in range(3))
+    gv = Ginv_times(tr.sigma_e, v)
+    J = p.J0
+    ff = tr.feedforward
+    u_cmd = tuple(ff[i] - (J[i][0] * gv[0] + J[i][1] * gv[1] + J[i][2] * gv[2]) for i in range(3))
+    um = p.u_max
+    if um is None:
+        return u_cmd, u_cmd
+    u = tuple(um if x > um else (-um if x < -um else x) for x in u_cmd)
+    return u_cmd, u
+
+
+def default_d0(J0, dJ, disturbance, omega_d_max: float, omega_dot_d_max: float,
+               sigma_bar: float = 1.0) -> float:
+    """EQUATIONS.md section 5 Reading: a scalar switching gain that dominates the lumped uncertainty.
+
+    d0 = ((1 + sigma_bar^2)/4) (sqrt(3) nu + |dJ| (omega_d,max^2 + omega_dot_d,max)) / lambda_min(J0)
+    with nu = max_k |d_k|, |dJ| the largest eigenvalue magnitude of dJ, sigma_bar = 1 (short set).
+    """
+    nu = max(abs(float(x)) for x in disturbance)
+    dj = max(abs(x) for x in sym_eigvals(dJ))
+    lam = sym_eigvals(J0)[0]
+    return ((1.0 + sigma_bar ** 2) / 4.0) * (math.sqrt(3.0) * nu
+                                            + dj * (omega_d_max ** 2 + omega_dot_d_max)) / lam
