@@ -1,0 +1,91 @@
+"""Build the swarm-fmu FMUs with pythonfmu, and keep a build cache keyed by the sources' hash.
+
+Each .fmu bundles its script, the shared base `swarm_fmu_slave.py` and a copy of the pure core
+(`swarm_fmu/core`, plain Python), so a host needs only a CPython of the same minor version: no
+numpy, no installed swarm-fmu (an installed swarm-fmu, if importable, takes precedence).
+"""
+import argparse
+import hashlib
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SCRIPTS = {"SatelliteDynamics": "swarm_fmu_dynamics.py",
+           "AttitudeReference": "swarm_fmu_reference.py",
+           "AttitudeController": "swarm_fmu_controller.py"}
+BASE = HERE / "swarm_fmu_slave.py"
+DEFAULT_DIR = HERE / "build"
+HASH_FILE = "BUILD-HASH"
+
+
+def _core_dir() -> Path:
+    import swarm_fmu.core
+    return Path(swarm_fmu.core.__file__).resolve().parent
+
+
+def source_hash() -> str:
+    """Hash of everything that goes into the FMUs (scripts, base, core, tool versions)."""
+    import pythonfmu
+    import swarm_fmu
+    h = hashlib.sha256(f"{pythonfmu.__version__} {swarm_fmu.__version__} {sys.version_info[:2]}".encode())
+    files = [HERE / s for s in SCRIPTS.values()] + [BASE] + sorted(_core_dir().glob("*.py"))
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def fmu_paths(outdir) -> dict[str, Path]:
+    return {name: Path(outdir) / f"{name}.fmu" for name in SCRIPTS}
+
+
+def build_all(outdir=DEFAULT_DIR) -> dict[str, Path]:
+    """Build every FMU into outdir (in this process) and record the source hash."""
+    from pythonfmu import FmuBuilder
+    import swarm_fmu
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="swarm_fmu_stage_") as tmp:
+        pkg = Path(tmp) / "swarm_fmu"
+        pkg.mkdir()
+        (pkg / "__init__.py").write_text(f'"""swarm-fmu core, bundled into an FMU."""\n'
+                                         f'__version__ = "{swarm_fmu.__version__}"\n')
+        shutil.copytree(_core_dir(), pkg / "core", ignore=shutil.ignore_patterns("__pycache__"))
+        for name, script in SCRIPTS.items():
+            FmuBuilder.build_FMU(HERE / script, dest=outdir / f"{name}.fmu", project_files=[BASE, pkg],
+                                 canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+    (outdir / HASH_FILE).write_text(source_hash() + "\n")
+    return fmu_paths(outdir)
+
+
+def is_current(outdir=DEFAULT_DIR) -> bool:
+    outdir = Path(outdir)
+    marker = outdir / HASH_FILE
+    return (marker.exists() and marker.read_text().strip() == source_hash()
+            and all(p.exists() for p in fmu_paths(outdir).values()))
+
+
+def ensure_built(outdir=DEFAULT_DIR) -> dict[str, Path]:
+    """The FMUs in outdir, rebuilt in a subprocess if missing or stale.
+
+    A subprocess keeps this process's module cache free of the FMU scripts (an FMU script
+    already imported by the host is a known pythonfmu hazard)."""
+    if not is_current(outdir):
+        subprocess.run([sys.executable, "-m", "swarm_fmu_fmus.build", "-o", str(outdir)], check=True,
+                       stdout=subprocess.DEVNULL)
+    return fmu_paths(outdir)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m swarm_fmu_fmus.build")
+    ap.add_argument("-o", "--out", default=str(DEFAULT_DIR))
+    args = ap.parse_args(argv)
+    for name, path in build_all(args.out).items():
+        print(f"{name}: {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,143 @@
+"""AttitudeController: the paper's fast terminal sliding-mode coordination law for one satellite.
+
+Stateless; every output is a direct-feedthrough function of the inputs just set, computed
+lazily when an output is read (and again in doStep, for masters that read only after a step):
+- s, sigma_BR, omega_BR_B, theta_err_deg depend on the own state and the reference only, so a
+  master can read s_i(t_k) *before* it delivers the neighbours' coordination inputs;
+- torque_cmd_B / torque_B also depend on the coordination inputs K, S, Phi, the network's
+  per-receiver sums (see swarm_fmu.core.control).
+"""
+try:                                   # inside the .fmu: a top-level module in resources/
+    from swarm_fmu_slave import SwarmSlave
+except ImportError:                    # in the source tree: the swarm_fmu_fmus package
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+from pythonfmu import Boolean, Fmi2Variability
+from pythonfmu.enums import Fmi2Causality
+
+from swarm_fmu.core import control
+from swarm_fmu.core.inertia import inertia_problems
+from swarm_fmu.core.sliding import Manifold, KINDS
+
+EYE = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+Z3 = (0.0, 0.0, 0.0)
+
+
+class AttitudeController(SwarmSlave):
+    description = "Fast terminal sliding-mode attitude coordination controller (swarm-fmu)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.vr_J0 = self.param("J0", EYE, "nominal inertia J0 (row-major J0[1]..J0[9]), kg.m2")
+        self.vr_a = self.param("a", (0.6,), "linear manifold gain a, 1/s")
+        self.vr_b = self.param("b", (0.8,), "terminal manifold gain b, 1/s")
+        self.vr_alpha = self.param("alpha", (5.0 / 7.0,), "terminal exponent alpha, 0.5 < alpha < 1, 1")
+        self.vr_eps = self.param("eps", (1e-4,), "radius of the C1 patch of sig(x)^alpha, 1")
+        self.vr_d0 = self.param("d0", (0.02,), "switching gain d0, rad/s2")
+        self.vr_umax = self.param("u_max", (1.0,), "torque limit per axis (if limit_torque), N.m")
+        self.vr_bl = self.param("boundary_layer", (0.0,), "0: exact sgn(s); > 0: sat(s/boundary_layer), 1/s")
+        self.str_param("manifold", "fsm", "sliding manifold: fsm | lsm | tsm")
+        self.r.append(None)
+        self.limit_torque = True
+        self.register_variable(Boolean("limit_torque", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description="clip each torque component to +-u_max"))
+        own = self.input("sigma_BN", Z3, "own MRP sigma_BN, 1")
+        self.input("omega_BN_B", Z3, "own body rate, rad/s")
+        self.input("sigma_RN", Z3, "reference MRP sigma_RN, 1")
+        self.input("omega_RN_R", Z3, "reference rate in R, rad/s")
+        self.input("omega_dot_RN_R", Z3, "reference angular acceleration in R, rad/s2")
+        self.vr_coord = self.input("coord_K", (0.0,), "network: K_i = sum_j k^i_ij, 1/s")
+        self.input("coord_S", Z3, "network: S_i = sum_j k^j_ij s_j(t - T_ij), 1/s2")
+        self.input("coord_Phi", (0.0,), "network: Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2), rad/s2")
+        self.vr_in = own
+        n_in = self.vr_coord + 5 - own
+        tracking_inputs = list(range(own, own + 12))         # sigma, omega, sigma_RN, omega_RN_R
+        all_inputs = list(range(own, own + n_in))
+        self.vr_ucmd = self.output("torque_cmd_B", Z3, "commanded torque before saturation, N.m", all_inputs)
+        self.vr_u = self.output("torque_B", Z3, "commanded torque after saturation, N.m", all_inputs)
+        self.vr_s = self.output("s", Z3, "sliding variable s_i, 1/s", tracking_inputs)
+        self.vr_se = self.output("sigma_BR", Z3, "attitude error MRP of B w.r.t. R (short set), 1", tracking_inputs)
+        self.vr_we = self.output("omega_BR_B", Z3, "rate error omega_BN_B - C_BR omega_RN_R, rad/s", tracking_inputs)
+        self.vr_theta = self.output("theta_err_deg", (0.0,), "principal attitude error angle, deg", tracking_inputs)
+        self.params = None
+        self.tracking = None          # cached stage 1 (own state + reference)
+        self.fresh = False            # outputs reflect the current inputs
+
+    # the law's parameters -----------------------------------------------------------------
+    def _J0(self):
+        r = self.r[self.vr_J0:self.vr_J0 + 9]
+        return (tuple(r[0:3]), tuple(r[3:6]), tuple(r[6:9]))
+
+    def validate(self):
+        r = self.r
+        p = [f"J0: {x}" for x in inertia_problems(self._J0())]
+        a, b, al, ep = r[self.vr_a], r[self.vr_b], r[self.vr_alpha], r[self.vr_eps]
+        if not a > 0:
+            p.append(f"a: must be > 0, got {a}")
+        if not b > 0:
+            p.append(f"b: must be > 0, got {b}")
+        if not 0.5 < al < 1.0:
+            p.append(f"alpha: must be in (0.5, 1), got {al}")
+        if not ep > 0:
+            p.append(f"eps: must be > 0, got {ep}")
+        if not r[self.vr_d0] >= 0:
+            p.append(f"d0: must be >= 0, got {r[self.vr_d0]}")
+        if not r[self.vr_umax] > 0:
+            p.append(f"u_max: must be > 0, got {r[self.vr_umax]}")
+        if not r[self.vr_bl] >= 0:
+            p.append(f"boundary_layer: must be >= 0, got {r[self.vr_bl]}")
+        if self.manifold not in KINDS:
+            p.append(f"manifold: must be one of {', '.join(KINDS)}, got {self.manifold!r}")
+        return p
+
+    def initialize(self):
+        r = self.r
+        m = Manifold(self.manifold, r[self.vr_a], r[self.vr_b], r[self.vr_alpha], r[self.vr_eps])
+        self.params = control.ControlParams(self._J0(), m, r[self.vr_d0],
+                                            r[self.vr_umax] if self.limit_torque else None, r[self.vr_bl])
+        self.tracking = None
+        self.fresh = False
+        self._evaluate()
+
+    # lazy direct feedthrough -------------------------------------------------------------
+    def set_real(self, vrs, values):
+        r = self.r
+        coord = self.vr_coord
+        for vr, v in zip(vrs, values):
+            r[vr] = v
+            if vr < coord:
+                self.tracking = None
+        self.fresh = False
+
+    def get_real(self, vrs):
+        if not self.fresh and self.params is not None:
+            self._evaluate()
+        r = self.r
+        return [r[vr] for vr in vrs]
+
+    def _evaluate(self):
+        r = self.r
+        tr = self.tracking
+        if tr is None:
+            i = self.vr_in
+            tr = self.tracking = control.tracking(self.params, tuple(r[i:i + 3]), tuple(r[i + 3:i + 6]),
+                                                  tuple(r[i + 6:i + 9]), tuple(r[i + 9:i + 12]),
+                                                  tuple(r[i + 12:i + 15]))
+            self.put(self.vr_s, tr.s)
+            self.put(self.vr_se, tr.sigma_e)
+            self.put(self.vr_we, tr.omega_e)
+            r[self.vr_theta] = tr.theta_deg
+        c = self.vr_coord
+        u_cmd, u = control.torque(self.params, tr, r[c], (r[c + 1], r[c + 2], r[c + 3]), r[c + 4])
+        self.put(self.vr_ucmd, u_cmd)
+        self.put(self.vr_u, u)
+        self.fresh = True
+
+    def step(self, t, h):
+        if not self.fresh:
+            self._evaluate()
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        if self.invalid is None:
+            self.initialize()
