@@ -49,18 +49,22 @@ def derivatives(body: Body, sigma, omega, torque):
 
 def rk4_step(body: Body, sigma, omega, torque, h: float):
     """One classical RK4 step of length h with constant torque; returns (sigma, omega) unswitched."""
-    s, w = sigma, omega
-    k1s, k1w = derivatives(body, s, w, torque)
+    f = derivatives
+    s1, s2, s3 = sigma
+    w1, w2, w3 = omega
     hh = 0.5 * h
-    k2s, k2w = derivatives(body, tuple(s[i] + hh * k1s[i] for i in range(3)),
-                           tuple(w[i] + hh * k1w[i] for i in range(3)), torque)
-    k3s, k3w = derivatives(body, tuple(s[i] + hh * k2s[i] for i in range(3)),
-                           tuple(w[i] + hh * k2w[i] for i in range(3)), torque)
-    k4s, k4w = derivatives(body, tuple(s[i] + h * k3s[i] for i in range(3)),
-                           tuple(w[i] + h * k3w[i] for i in range(3)), torque)
+    (a1, a2, a3), (b1, b2, b3) = f(body, sigma, omega, torque)
+    (c1, c2, c3), (d1, d2, d3) = f(body, (s1 + hh * a1, s2 + hh * a2, s3 + hh * a3),
+                                   (w1 + hh * b1, w2 + hh * b2, w3 + hh * b3), torque)
+    (e1, e2, e3), (g1, g2, g3) = f(body, (s1 + hh * c1, s2 + hh * c2, s3 + hh * c3),
+                                   (w1 + hh * d1, w2 + hh * d2, w3 + hh * d3), torque)
+    (p1, p2, p3), (q1, q2, q3) = f(body, (s1 + h * e1, s2 + h * e2, s3 + h * e3),
+                                   (w1 + h * g1, w2 + h * g2, w3 + h * g3), torque)
     h6 = h / 6.0
-    return (tuple(s[i] + h6 * (k1s[i] + 2.0 * (k2s[i] + k3s[i]) + k4s[i]) for i in range(3)),
-            tuple(w[i] + h6 * (k1w[i] + 2.0 * (k2w[i] + k3w[i]) + k4w[i]) for i in range(3)))
+    return ((s1 + h6 * (a1 + 2.0 * (c1 + e1) + p1), s2 + h6 * (a2 + 2.0 * (c2 + e2) + p2),
+             s3 + h6 * (a3 + 2.0 * (c3 + e3) + p3)),
+            (w1 + h6 * (b1 + 2.0 * (d1 + g1) + q1), w2 + h6 * (b2 + 2.0 * (d2 + g2) + q2),
+             w3 + h6 * (b3 + 2.0 * (d3 + g3) + q3)))
 
 
 def switch_to_shadow(sigma):
