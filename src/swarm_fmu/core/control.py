@@ -20,7 +20,7 @@ from typing import NamedTuple, Optional
 
 from .linalg3 import Mat3, Vec3, sym_eigvals, norm
 from .mrp import relative, dcm, G_times, Ginv_times, Gdot_times, principal_angle
-from .sliding import Manifold, surface, surface_rate_terms
+from .sliding import Manifold, sig_dsig
 
 
 class ControlParams(NamedTuple):
@@ -53,10 +53,17 @@ def tracking(p: ControlParams, sigma, omega, sigma_d, omega_d, omega_dot_d) -> T
              me[2][0] * omega_dot_d[0] + me[2][1] * omega_dot_d[1] + me[2][2] * omega_dot_d[2])
     we = (omega[0] - wd_b[0], omega[1] - wd_b[1], omega[2] - wd_b[2])
     sed = G_times(se, we)
-    s = surface(p.manifold, se, sed)
+    m = p.manifold
+    lin, term, al, ep = m.lin, m.term, m.alpha, m.eps
+    if term:
+        g1, d1 = sig_dsig(se[0], al, ep)
+        g2, d2 = sig_dsig(se[1], al, ep)
+        g3, d3 = sig_dsig(se[2], al, ep)
+    else:
+        g1 = g2 = g3 = d1 = d2 = d3 = 0.0
+    s = (sed[0] + lin * se[0] + term * g1, sed[1] + lin * se[1] + term * g2, sed[2] + lin * se[2] + term * g3)
     gd = Gdot_times(se, sed, we)
-    rt = surface_rate_terms(p.manifold, se, sed)
-    q = (gd[0] + rt[0], gd[1] + rt[1], gd[2] + rt[2])
+    q = (gd[0] + (lin + term * d1) * sed[0], gd[1] + (lin + term * d2) * sed[1], gd[2] + (lin + term * d3) * sed[2])
     J = p.J0
     w1, w2, w3 = omega
     h = tuple(J[i][0] * w1 + J[i][1] * w2 + J[i][2] * w3 for i in range(3))

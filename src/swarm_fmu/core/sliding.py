@@ -53,6 +53,17 @@ def dsig(x: float, alpha: float, eps: float) -> float:
     return r1 + 2.0 * r2 * ax
 
 
+def sig_dsig(x: float, alpha: float, eps: float):
+    """(sig(x)^alpha, its derivative) in one go, as patched (the controller's hot path)."""
+    ax = abs(x)
+    if ax >= eps:
+        p = ax ** (alpha - 1.0)
+        return (p * x, alpha * p)
+    r1 = (2.0 - alpha) * eps ** (alpha - 1.0)
+    r2 = (alpha - 1.0) * eps ** (alpha - 2.0)
+    return (r1 * x + r2 * x * ax, r1 + 2.0 * r2 * ax)
+
+
 def surface(m: Manifold, sigma, sigma_dot):
     """s = sigma_dot + lin sigma + term sig(sigma)^alpha (3-vector)."""
     lin, term, al, ep = m.lin, m.term, m.alpha, m.eps
