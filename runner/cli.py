@@ -1,0 +1,139 @@
+"""`swarm-run SCENARIO`: run a scenario, write its MCAP log, print a summary.
+
+Exit codes: 0 success; 2 bad scenario or usage (every problem listed, nothing written);
+1 failure during the run (which FMU, at what time, with its log; the partial MCAP is kept
+as <name>.failed.mcap); 130 / 143 interrupted by SIGINT / SIGTERM (<name>.interrupted.mcap).
+"""
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class Terminated(Exception):
+    """SIGTERM, turned into an exception so the log is finalized."""
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="swarm-run", description="Run a swarm-fmu scenario and log it to MCAP.")
+    ap.add_argument("scenario", help="scenario YAML file")
+    ap.add_argument("-o", "--output", help="MCAP file to write (default: the scenario's output.path, "
+                                           "else out/<scenario name>.mcap)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
+                    help="override a scenario value, e.g. --set simulation.t_end=20 (repeatable)")
+    ap.add_argument("--engine", choices=("fmu", "direct"), default="fmu",
+                    help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
+    ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default fmus/build/)")
+    ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary table")
+    return ap
+
+
+def _output_path(args, scenario) -> Path:
+    if args.output:
+        return Path(args.output)
+    if scenario.output.path:
+        return Path(scenario.output.path)
+    return Path("out") / f"{scenario.name}.mcap"
+
+
+def _fmt_time(x):
+    return "not settled" if x is None else f"{x:.2f} s"
+
+
+def print_summary(rows, tolerances, wall, sim_time, out):
+    head = ["", *[f"settle {tol:g} deg" for tol in tolerances], "final deg", "peak |u| N.m", "saturated"]
+    body = []
+    for r in rows:
+        sat = "" if r["saturated_share"] != r["saturated_share"] else f"{100 * r['saturated_share']:.1f} %"
+        peak = "" if r["peak_torque"] != r["peak_torque"] else f"{r['peak_torque']:.3g}"
+        body.append([r["name"], *[_fmt_time(x) for x in r["settling"]], f"{r['final_deg']:.3g}", peak, sat])
+    widths = [max(len(str(row[i])) for row in [head] + body) for i in range(len(head))]
+    for row in [head] + body:
+        print("  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths))))
+    print(f"wall time {wall:.2f} s for {sim_time:g} s simulated (real-time factor {sim_time / wall:.1f}x); log: {out}")
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from swarm_fmu.scenario.loader import load_scenario, ScenarioError
+    try:
+        scenario = load_scenario(args.scenario, overrides=args.overrides)
+    except ScenarioError as e:
+        for p in e.problems:
+            print(p, file=sys.stderr)
+        print(f"swarm-run: {len(e.problems)} problem(s) in the scenario; nothing was run or written.",
+              file=sys.stderr)
+        return EXIT_USAGE
+    for w in scenario.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    out = _output_path(args, scenario)
+    return execute(scenario, out, engine=args.engine, fmu_dir=args.fmu_dir, quiet=args.quiet)
+
+
+def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int:
+    """Build what the run needs, run it, finalize the log; returns the exit code."""
+    import swarm_fmu
+    from swarm_fmu.mcaplog.writer import McapRecorder
+    from .build_run import make_plant, make_network
+    from .master import run, Progress
+    from .sinks import McapSink, SummarySink
+    from .fmi import FmuError
+
+    sim = scenario.simulation
+    t0 = time.perf_counter()
+    network = make_network(scenario)
+    for w in network.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    plant = make_plant(scenario, engine, fmu_dir)
+    names = [s.name for s in scenario.satellites]
+    meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
+            "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
+            "log_every": str(sim.log_every), "substeps": str(sim.substeps)}
+    attachments = [("scenario.yaml", scenario.source_text.encode("utf-8"), "application/yaml")]
+    rec = McapRecorder(out, satellites=names, links=[(l.sender_name, l.receiver_name) for l in scenario.network.links],
+                       metadata=meta, attachments=attachments)
+    summary = SummarySink(scenario)
+    sinks = [McapSink(rec, sim.log_every, sim.n_steps), summary]
+    bar = None
+    if not quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=sim.n_steps, unit="step", desc=scenario.name, leave=False)
+    progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    status, code, message = "ok", EXIT_OK, ""
+    try:
+        run(scenario, plant, network, sinks, progress)
+    except FmuError as e:
+        status, code, message = "failed", EXIT_FAILED, str(e)
+    except KeyboardInterrupt:
+        status, code, message = "interrupted", 130, "interrupted by SIGINT"
+    except Terminated:
+        status, code, message = "interrupted", 143, "terminated by SIGTERM"
+    except Exception as e:             # a bug, not bad input: keep the log, say what happened
+        status, code, message = "failed", EXIT_FAILED, f"internal error: {e!r}"
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if bar:
+            bar.close()
+        final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
+        plant.close()
+    wall = time.perf_counter() - t0
+    if code != EXIT_OK:
+        done = (summary.steps - 1) * sim.h if summary.steps else 0.0
+        print(f"swarm-run: {message}", file=sys.stderr)
+        print(f"swarm-run: run {status} after t = {done:g} s; partial log kept: {final}", file=sys.stderr)
+        return code
+    if not quiet:
+        print_summary(summary.table(), summary.tolerances, wall, sim.t_end, out)
+    return EXIT_OK
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""The direct engine: the same swarm stepped by calling the core in this process, no FMI.
+
+It mirrors the FMUs call for call (the same core functions, in the same order, on the same
+floats), so the two engines agree to rounding, and the ratio between them measures the cost
+of FMI.
+"""
+from swarm_fmu.core import rigid_body, reference, control
+from swarm_fmu.core.mrp import short
+from swarm_fmu.core.sliding import Manifold
+
+
+class DirectPlant:
+    engine = "direct"
+
+    def __init__(self, scenario):
+        r = scenario.reference
+        self.motion = reference.ReferenceMotion(tuple(r.amplitude), tuple(r.period), tuple(r.phase))
+        self.substeps = scenario.simulation.substeps
+        self.sigma_d = short(tuple(r.sigma0))
+        self.t_ref = 0.0
+        self.bodies, self.params, self.state, self.dist = [], [], [], []
+        for sat in scenario.satellites:
+            c = sat.controller
+            self.bodies.append(rigid_body.Body.from_inertia(sat.J))
+            self.params.append(control.ControlParams(
+                tuple(tuple(float(x) for x in row) for row in sat.J0),
+                Manifold(c.manifold, c.a, c.b, c.alpha, c.eps), c.d0, c.u_max, c.boundary_layer))
+            self.state.append((short(tuple(sat.sigma0)), tuple(float(x) for x in sat.omega0)))
+            self.dist.append(tuple(float(x) for x in sat.disturbance))
+        self.x = self.ref = self.out = self.tracks = None
+
+    def sliding(self, t):
+        m, tr_t = self.motion, self.t_ref
+        wd, wdd = m.omega(tr_t), m.omega_dot(tr_t)
+        self.ref = list(self.sigma_d) + list(wd) + list(wdd)
+        self.x = [list(s) + list(w) for s, w in self.state]
+        self.tracks = [control.tracking(p, s, w, self.sigma_d, wd, wdd) for p, (s, w) in zip(self.params, self.state)]
+        return [list(tr.s) for tr in self.tracks]
+
+    def actuate(self, coordination):
+        self.out = []
+        for p, tr, c in zip(self.params, self.tracks, coordination):
+            u_cmd, u = control.torque(p, tr, c[0], (c[1], c[2], c[3]), c[4])
+            self.out.append(list(u_cmd) + list(u) + list(tr.sigma_e) + list(tr.omega_e) + [tr.theta_deg])
+
+    def advance(self, t, h):
+        self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)
+        self.t_ref = t + h
+        new = []
+        for body, (s, w), d, o in zip(self.bodies, self.state, self.dist, self.out):
+            torque = (o[3] + d[0], o[4] + d[1], o[5] + d[2])
+            s, w, _ = rigid_body.propagate(body, s, w, torque, h, self.substeps)
+            new.append((s, w))
+        self.state = new
+
+    def close(self):
+        pass
+
+    def logs(self):
+        return {}

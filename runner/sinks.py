@@ -1,0 +1,73 @@
+"""What the master feeds at every step: the MCAP log (decimated) and the run summary (every step)."""
+import math
+
+import numpy as np
+
+from swarm_fmu.analysis import settling_time, pair_angles_deg, pair_names
+
+
+class McapSink:
+    """Writes one MCAP step every `log_every` steps (and always at the last step)."""
+
+    def __init__(self, recorder, log_every: int, n_steps: int):
+        self.rec, self.every, self.last = recorder, log_every, n_steps
+
+    def __call__(self, k, t, plant, network, s):
+        if k % self.every and k != self.last:
+            return
+        states = []
+        for x, o, si in zip(plant.x, plant.out, s):
+            # o = torque_cmd(3) torque(3) sigma_BR(3) omega_BR_B(3) theta
+            states.append((x[0:3], x[3:6], o[6:9], o[9:12], o[12], o[0:3], o[3:6], si))
+        ref = plant.ref
+        delay, weight, active, clamped = network.link_state(k)
+        links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist()))
+        self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]),
+                            pair_angles_deg([x[0:3] for x in plant.x]), links)
+
+
+class SummarySink:
+    """Keeps theta_e, theta_ij and torque statistics at every step for the end-of-run table."""
+
+    def __init__(self, scenario):
+        sim = scenario.simulation
+        n = sim.n_steps + 1
+        self.names = [s.name for s in scenario.satellites]
+        self.pairs = pair_names(self.names)
+        self.tolerances = tuple(sim.tolerances_deg)
+        self.u_max = [s.controller.u_max for s in scenario.satellites]
+        self.t = np.arange(n) * sim.h
+        self.theta = np.full((n, len(self.names)), np.nan)
+        self.theta_ij = np.full((n, len(self.pairs)), np.nan)
+        self.peak = [0.0] * len(self.names)
+        self.saturated = [0] * len(self.names)
+        self.steps = 0
+
+    def __call__(self, k, t, plant, network, s):
+        th = self.theta[k]
+        for i, o in enumerate(plant.out):
+            th[i] = o[12]
+            m = max(abs(o[0]), abs(o[1]), abs(o[2]))
+            if m > self.peak[i]:
+                self.peak[i] = m
+            um = self.u_max[i]
+            if um is not None and m > um:
+                self.saturated[i] += 1
+        self.theta_ij[k] = pair_angles_deg([x[0:3] for x in plant.x])
+        self.steps = k + 1
+
+    def table(self):
+        """Rows of the summary: per satellite and per pair."""
+        n = self.steps
+        t = self.t[:n]
+        rows = []
+        for i, name in enumerate(self.names):
+            err = self.theta[:n, i]
+            rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
+                         "final_deg": float(err[-1]), "peak_torque": self.peak[i],
+                         "saturated_share": self.saturated[i] / max(n, 1)})
+        for j, name in enumerate(self.pairs):
+            err = self.theta_ij[:n, j]
+            rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
+                         "final_deg": float(err[-1]), "peak_torque": math.nan, "saturated_share": math.nan})
+        return rows
