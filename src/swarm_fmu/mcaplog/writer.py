@@ -1,0 +1,349 @@
+"""McapRecorder: the swarm-fmu MCAP sink (format: docs/mcap-format.md).
+
+Speed: each step is rendered with one pre-built %-template covering all of the step's
+messages (one line each), so the per-message cost is float formatting (repr, exact) plus
+``mcap.writer.Writer.add_message``. benchmarks/bench_mcap.py measures it.
+
+Atomic output: messages go to a hidden ``.<name>.<random>.part`` file next to ``path``; close()
+finishes the MCAP and renames it onto ``path`` (status "ok") or onto ``<stem>.failed.mcap`` /
+``<stem>.interrupted.mcap`` (never touching ``path``).
+"""
+import json
+import operator
+import os
+import secrets
+from pathlib import Path
+
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
+
+from .. import __version__
+from . import schemas as S
+from .tf import layout, mrp_to_quat_xyzw
+
+STATUSES = ("ok", "failed", "interrupted")
+METADATA_NAME = "swarm_fmu"
+STATUS_METADATA_NAME = "swarm_fmu_status"
+
+_NS = 1_000_000_000
+
+
+class _Null:
+    """Formats as JSON null under %r: stands in for a non-finite float."""
+
+    def __repr__(self):
+        return "null"
+
+
+_NULL = _Null()
+
+
+def _jstr(text: str) -> str:
+    """A JSON string literal, escaped for use inside a %-template."""
+    return json.dumps(text).replace("%", "%%")
+
+
+def _state_template() -> str:
+    vec = "[%r,%r,%r]"
+    return ('{"sigma_BN":' + vec + ',"omega_BN_B":' + vec + ',"sigma_BR":' + vec
+            + ',"omega_BR_B":' + vec + ',"theta_err_deg":%r,"torque_cmd_B":' + vec
+            + ',"torque_B":' + vec + ',"s":' + vec + '}')
+
+
+def _tf_template(child: str, xyz) -> str:
+    x, y, z = (repr(float(v)) for v in xyz)
+    return ('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":'
+            + _jstr(child) + ',"translation":{"x":' + x + ',"y":' + y + ',"z":' + z
+            + '},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
+
+
+def _check_names(satellites, links):
+    sats = tuple(satellites)
+    problems = []
+    if not sats:
+        problems.append("satellites: at least one satellite is needed")
+    for name in sats:
+        if not isinstance(name, str) or not name or "/" in name:
+            problems.append(f"satellite name {name!r}: must be a non-empty string without '/'")
+        elif name in ("world", "reference"):
+            problems.append(f"satellite name {name!r}: reserved for a /tf frame")
+    if len(set(sats)) != len(sats):
+        problems.append(f"satellite names must be unique: {list(sats)}")
+    lks = tuple((a, b) for a, b in links)
+    for a, b in lks:
+        if a not in sats or b not in sats or a == b:
+            problems.append(f"link {a!r} -> {b!r}: both ends must be distinct known satellites")
+    if len(set(lks)) != len(lks):
+        problems.append("links must be unique")
+    if problems:
+        raise ValueError("McapRecorder: " + "; ".join(problems))
+    return sats, lks
+
+
+def _check_metadata(metadata) -> dict[str, str]:
+    out = {}
+    for k, v in dict(metadata or {}).items():
+        if not isinstance(k, str):
+            raise TypeError(f"metadata key {k!r} is not a string")
+        out[k] = v if isinstance(v, str) else str(v)
+    return out
+
+
+def _check_attachments(attachments) -> list[tuple[str, bytes, str]]:
+    out = []
+    for name, data, media_type in attachments or ():
+        if isinstance(data, str):
+            data = data.encode()
+        out.append((str(name), bytes(data), str(media_type)))
+    return out
+
+
+def _create_part(path: Path):
+    """Open a new, unique hidden temporary file next to path (created with the umask)."""
+    while True:
+        part = path.with_name(f".{path.name}.{secrets.token_hex(4)}.part")
+        try:
+            fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+        except FileExistsError:
+            continue
+        return part, os.fdopen(fd, "wb")
+
+
+class McapRecorder:
+    """Writes one simulation run to an MCAP file, atomically.
+
+    :param path: final file (conventionally ``*.mcap``); its folder is created if missing.
+    :param satellites: satellite names, in swarm order (topics ``/sat/<name>/state``).
+    :param links: directed links ``(from, to)``, topics ``/link/<from>/<to>``.
+    :param metadata: written as the metadata record ``swarm_fmu`` (values converted with str()).
+    :param attachments: ``(name, data, media_type)``, e.g. ``("scenario.yaml", b"...",
+        "application/yaml")``.
+    :param tf_spacing_m: distance in metres between satellite frames on /tf (reference at the
+        origin, satellite k at ``((k+1) spacing, 0, 0)``).
+    :param chunk_size: uncompressed bytes per zstd chunk.
+    """
+
+    def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
+                 tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20):
+        sats, lks = _check_names(satellites, links)
+        meta = _check_metadata(metadata)
+        atts = _check_attachments(attachments)
+        self._path = Path(path)
+        self._satellites = sats
+        self._links = lks
+        self._pair_names = tuple(f"{sats[i]}-{sats[j]}"
+                                 for i in range(len(sats)) for j in range(i + 1, len(sats)))
+        self._n = len(sats)
+        self._spacing = float(tf_spacing_m)
+        if not self._spacing > 0.0 or self._spacing == float("inf"):
+            raise ValueError(f"tf_spacing_m must be a positive finite distance, not {tf_spacing_m!r}")
+        self._closed = False
+        self._final = None
+        self._steps = 0
+        self._last_t = None
+
+        self._path.parent.mkdir(parents=True, exist_ok=True)
+        self._part, self._file = _create_part(self._path)
+        try:
+            self._writer = w = Writer(self._file, chunk_size=chunk_size,
+                                      compression=CompressionType.ZSTD,
+                                      index_types=IndexType.ALL, enable_data_crcs=True)
+            w.start(profile="", library=f"swarm-fmu/{__version__}; {LIBRARY_IDENTIFIER}")
+            self._register()
+            w.add_metadata(METADATA_NAME, meta)
+            for name, data, media_type in atts:
+                w.add_attachment(create_time=0, log_time=0, name=name,
+                                 media_type=media_type, data=data)
+            self._file.flush()  # a run that dies early still leaves its header and metadata
+        except BaseException:
+            self._file.close()
+            self._part.unlink(missing_ok=True)
+            raise
+        self._add = w.add_message
+
+    def _register(self):
+        w = self._writer
+        enc, msg = S.SCHEMA_ENCODING, S.MESSAGE_ENCODING
+        sid_state = w.register_schema(S.STATE_SCHEMA_NAME, enc, S.encode(S.STATE_SCHEMA))
+        sid_ref = w.register_schema(S.REFERENCE_SCHEMA_NAME, enc, S.encode(S.REFERENCE_SCHEMA))
+        sid_pairs = w.register_schema(S.PAIRS_SCHEMA_NAME, enc, S.encode(S.pairs_schema(self._pair_names)))
+        sid_link = w.register_schema(S.LINK_SCHEMA_NAME, enc, S.encode(S.LINK_SCHEMA))
+        sid_tf = w.register_schema(S.TF_SCHEMA_NAME, enc, S.encode(S.TF_SCHEMA))
+
+        cids, parts = [], []
+        for name in self._satellites:
+            cids.append(w.register_channel(f"/sat/{name}/state", msg, sid_state))
+            parts.append(_state_template())
+        cids.append(w.register_channel("/reference", msg, sid_ref))
+        parts.append('{"sigma_RN":[%r,%r,%r],"omega_RN_R":[%r,%r,%r]}')
+        cids.append(w.register_channel("/pairs", msg, sid_pairs))
+        parts.append('{"theta_ij_deg":{' + ",".join(_jstr(p) + ":%r" for p in self._pair_names) + "}}")
+        for a, b in self._links:
+            cids.append(w.register_channel(f"/link/{a}/{b}", msg, sid_link))
+            parts.append('{"delay_s":%r,"weight":%r,"active":%s,"clamped":%s}')
+        tf_cid = w.register_channel("/tf", msg, sid_tf)
+        xyz = layout(self._n, self._spacing)
+        for name, pos in zip(self._satellites, xyz):
+            cids.append(tf_cid)
+            parts.append(_tf_template(name, pos))
+        cids.append(tf_cid)
+        parts.append(_tf_template("reference", (0.0, 0.0, 0.0)))
+        # One template for the whole step; JSON text never holds a raw newline.
+        self._template = "\n".join(parts)
+        self._sigma_offsets = tuple(range(0, 22 * self._n + 1, 22))  # 22 floats per state
+        self._cids = tuple(cids)
+
+    # -- public ---------------------------------------------------------------------------
+
+    @property
+    def path(self) -> Path:
+        """The final path for status "ok"."""
+        return self._path
+
+    @property
+    def part_path(self) -> Path:
+        """The hidden temporary file written while the recorder is open."""
+        return self._part
+
+    @property
+    def satellites(self) -> tuple[str, ...]:
+        return self._satellites
+
+    @property
+    def links(self) -> tuple[tuple[str, str], ...]:
+        return self._links
+
+    @property
+    def pair_names(self) -> tuple[str, ...]:
+        """Pair names "<i>-<j>", i < j in satellite order: the order of write_step's pairs."""
+        return self._pair_names
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def steps(self) -> int:
+        """Steps written so far."""
+        return self._steps
+
+    def write_step(self, t_ns, states, reference, pairs, links):
+        """Log one time: state, reference, pairs, link and /tf messages, all at t_ns.
+
+        :param t_ns: simulation time, integer nanoseconds, >= 0, non-decreasing.
+        :param states: per satellite (in order): (sigma_BN, omega_BN_B [rad/s], sigma_BR,
+            omega_BR_B [rad/s], theta_err_deg [deg], torque_cmd_B [N m], torque_B [N m], s),
+            each vector 3 floats.
+        :param reference: (sigma_RN, omega_RN_R [rad/s]).
+        :param pairs: theta_ij_deg [deg] per pair, aligned with ``pair_names``.
+        :param links: per link (aligned with ``links``): (delay_s [s], weight, active, clamped).
+        """
+        if self._closed:
+            raise RuntimeError("McapRecorder is closed")
+        t = operator.index(t_ns)
+        if t < 0 or (self._last_t is not None and t < self._last_t):
+            raise ValueError(f"t_ns={t}: must be >= 0 and non-decreasing (last {self._last_t})")
+        if len(states) != self._n or len(pairs) != len(self._pair_names) or len(links) != len(self._links):
+            raise ValueError(f"write_step: expected {self._n} states, {len(self._pair_names)} pairs, "
+                             f"{len(self._links)} links; got {len(states)}, {len(pairs)}, {len(links)}")
+        f = []
+        ext = f.extend
+        for sig, om, sbr, obr, th, tc, tq, s in states:
+            if not (len(sig) == len(om) == len(sbr) == len(obr) == len(tc) == len(tq) == len(s) == 3):
+                raise ValueError("write_step: every state vector must have 3 components")
+            ext(sig)
+            ext(om)
+            ext(sbr)
+            ext(obr)
+            f.append(th)
+            ext(tc)
+            ext(tq)
+            ext(s)
+        s_rn, w_rn = reference
+        if len(s_rn) != 3 or len(w_rn) != 3:
+            raise ValueError("write_step: reference vectors must have 3 components")
+        ext(s_rn)
+        ext(w_rn)
+        ext(pairs)
+        f = list(map(float, f))  # ints, numpy scalars -> float: exact, repr-able
+
+        lk = []
+        for d, w, active, clamped in links:
+            lk += (float(d), float(w), "true" if active else "false", "true" if clamped else "false")
+
+        sec, nsec = divmod(t, _NS)
+        tfa = []
+        for b in self._sigma_offsets:  # sigma_BN of each satellite in f, then sigma_RN
+            tfa.append(sec)
+            tfa.append(nsec)
+            tfa += mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2])
+
+        args = f + lk + tfa
+        total = sum(f) + sum(tfa) + sum(lk[0::4]) + sum(lk[1::4])
+        if total - total != 0.0:  # some value is nan/inf (or the sum overflowed): nulls
+            args = [_NULL if type(x) is float and x - x != 0.0 else x for x in args]
+        data = (self._template % tuple(args)).encode()
+
+        add, seq = self._add, self._steps & 0xFFFFFFFF
+        for cid, msg in zip(self._cids, data.split(b"\n")):
+            add(cid, t, msg, t, seq)
+        self._steps += 1
+        self._last_t = t
+
+    def close(self, status: str = "ok", message: str | None = None) -> Path:
+        """Finish the MCAP and move it to its final name; returns that path.
+
+        "ok" -> ``path`` (replacing an older file only now); "failed" / "interrupted" ->
+        ``<stem>.<status>.mcap`` next to ``path``. Every closed file carries a metadata record
+        ``swarm_fmu_status`` {status, steps, [message]}. Closing twice returns the same path.
+        """
+        if self._closed:
+            return self._final
+        if status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, not {status!r}")
+        self._closed = True
+        info = {"status": status, "steps": str(self._steps)}
+        if self._last_t is not None:
+            info["t_last_ns"] = str(self._last_t)
+        if message is not None:
+            info["message"] = str(message)
+        try:
+            self._writer.add_metadata(STATUS_METADATA_NAME, info)
+            self._writer.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        finally:
+            self._file.close()
+        target = self._path if status == "ok" else self._path.with_name(f"{self._path.stem}.{status}.mcap")
+        os.replace(self._part, target)
+        _fsync_dir(target.parent)
+        self._final = target
+        return target
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None:
+            self.close("ok")
+            return False
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+        try:
+            self.close(status, message=f"{exc_type.__name__}: {exc}")
+        except Exception as close_error:  # keep the original exception the one that propagates
+            exc.add_note(f"McapRecorder.close({status!r}) also failed: {close_error!r}")
+        return False
+
+
+def _fsync_dir(folder: Path):
+    if os.name != "posix":
+        return
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
