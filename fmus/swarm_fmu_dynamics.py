@@ -8,6 +8,10 @@ try:                                   # inside the .fmu: a top-level module in 
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
     from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
 
+import math
+
+from pythonfmu.enums import Fmi2Status
+
 from swarm_fmu.core import rigid_body
 from swarm_fmu.core.inertia import inertia_problems
 from swarm_fmu.core.mrp import short
@@ -60,6 +64,11 @@ class SatelliteDynamics(SwarmSlave):
         self.sigma, self.omega, sw = rigid_body.propagate(self.body, self.sigma, self.omega, torque,
                                                           h, self.substeps)
         self.shadow_switches += sw
+        sig, om = self.sigma, self.omega
+        if not math.isfinite(sig[0] + sig[1] + sig[2] + om[0] + om[1] + om[2]):
+            self.log(f"{self.instance_name}: the state became non-finite in the step from t={t!r} s "
+                     f"(sigma={sig}, omega={om}); the motion diverged", Fmi2Status.error)
+            return False
         self._publish()
 
     def _set_fmu_state(self, state):

@@ -84,9 +84,7 @@ def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int
 
     sim = scenario.simulation
     t0 = time.perf_counter()
-    network = make_network(scenario)
-    for w in network.warnings:
-        print(f"warning: {w}", file=sys.stderr)
+    network = make_network(scenario)     # its warnings repeat the loader's, which carry file:line
     plant = make_plant(scenario, engine, fmu_dir)
     names = [s.name for s in scenario.satellites]
     meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),

@@ -10,6 +10,7 @@ import ctypes
 from pathlib import Path
 
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                        fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2StepFinishedTYPE, calloc, free, fmi2Real, fmi2ValueReference)
@@ -81,9 +82,8 @@ class Instance:
         method = getattr(self._slave, function)
         try:
             method(*args)
-        except Exception as e:   # fmpy's FMICallException carries the status
-            status = getattr(e, "status", 3)
-            self._check("fmi2" + function[0].upper() + function[1:], status)
+        except FMICallException as e:
+            self._check("fmi2" + function[0].upper() + function[1:], e.status)
 
     # ---- life cycle ------------------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float | None = None):
@@ -103,7 +103,7 @@ class Instance:
             groups[v.type][1].append(value)
         for kind, (vrs, vals) in groups.items():
             if kind == "String":
-                vals = [str(x).encode("utf-8") for x in vals]
+                vals = [str(x) for x in vals]
             self._call(f"set{kind}", vrs, vals)
 
     def exit_initialization(self):

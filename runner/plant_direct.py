@@ -4,9 +4,13 @@ It mirrors the FMUs call for call (the same core functions, in the same order, o
 floats), so the two engines agree to rounding, and the ratio between them measures the cost
 of FMI.
 """
+import math
+
 from swarm_fmu.core import rigid_body, reference, control
 from swarm_fmu.core.mrp import short
 from swarm_fmu.core.sliding import Manifold
+
+from .fmi import FmuError
 
 
 class DirectPlant:
@@ -18,6 +22,7 @@ class DirectPlant:
         self.substeps = scenario.simulation.substeps
         self.sigma_d = short(tuple(r.sigma0))
         self.t_ref = 0.0
+        self.names = [sat.name for sat in scenario.satellites]
         self.bodies, self.params, self.state, self.dist = [], [], [], []
         for sat in scenario.satellites:
             c = sat.controller
@@ -47,9 +52,12 @@ class DirectPlant:
         self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)
         self.t_ref = t + h
         new = []
-        for body, (s, w), d, o in zip(self.bodies, self.state, self.dist, self.out):
+        for name, body, (s, w), d, o in zip(self.names, self.bodies, self.state, self.dist, self.out):
             torque = (o[3] + d[0], o[4] + d[1], o[5] + d[2])
             s, w, _ = rigid_body.propagate(body, s, w, torque, h, self.substeps)
+            if not math.isfinite(s[0] + s[1] + s[2] + w[0] + w[1] + w[2]):
+                raise FmuError(f"{name}.dynamics", "the direct step", 3, t,
+                               [f"the state became non-finite in the step from t={t!r} s; the motion diverged"])
             new.append((s, w))
         self.state = new
 

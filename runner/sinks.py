@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from swarm_fmu.analysis import settling_time, pair_angles_deg, pair_names
+from swarm_fmu.analysis import settling_time, pair_angles_deg, pair_angles_deg_array, pair_names
 
 
 class McapSink:
@@ -38,7 +38,7 @@ class SummarySink:
         self.u_max = [s.controller.u_max for s in scenario.satellites]
         self.t = np.arange(n) * sim.h
         self.theta = np.full((n, len(self.names)), np.nan)
-        self.theta_ij = np.full((n, len(self.pairs)), np.nan)
+        self.sigma = np.full((n, len(self.names), 3), np.nan)   # theta_ij computed at the end
         self.peak = [0.0] * len(self.names)
         self.saturated = [0] * len(self.names)
         self.steps = 0
@@ -53,7 +53,7 @@ class SummarySink:
             um = self.u_max[i]
             if um is not None and m > um:
                 self.saturated[i] += 1
-        self.theta_ij[k] = pair_angles_deg([x[0:3] for x in plant.x])
+        self.sigma[k] = [x[0:3] for x in plant.x]
         self.steps = k + 1
 
     def table(self):
@@ -66,8 +66,9 @@ class SummarySink:
             rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
                          "final_deg": float(err[-1]), "peak_torque": self.peak[i],
                          "saturated_share": self.saturated[i] / max(n, 1)})
+        theta_ij = pair_angles_deg_array(self.sigma[:n])
         for j, name in enumerate(self.pairs):
-            err = self.theta_ij[:n, j]
+            err = theta_ij[:, j]
             rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
                          "final_deg": float(err[-1]), "peak_torque": math.nan, "saturated_share": math.nan})
         return rows

@@ -64,18 +64,21 @@ def tracking(p: ControlParams, sigma, omega, sigma_d, omega_d, omega_dot_d) -> T
     s = (sed[0] + lin * se[0] + term * g1, sed[1] + lin * se[1] + term * g2, sed[2] + lin * se[2] + term * g3)
     gd = Gdot_times(se, sed, we)
     q = (gd[0] + (lin + term * d1) * sed[0], gd[1] + (lin + term * d2) * sed[1], gd[2] + (lin + term * d3) * sed[2])
-    J = p.J0
+    (j11, j12, j13), (j21, j22, j23), (j31, j32, j33) = p.J0
     w1, w2, w3 = omega
-    h = tuple(J[i][0] * w1 + J[i][1] * w2 + J[i][2] * w3 for i in range(3))
-    # a = M_e omega_dot_d - omega_e x M_e omega_d  (the reference's contribution to omega_e_dot)
-    acc = (wdd_b[0] - (we[1] * wd_b[2] - we[2] * wd_b[1]),
-           wdd_b[1] - (we[2] * wd_b[0] - we[0] * wd_b[2]),
-           wdd_b[2] - (we[0] * wd_b[1] - we[1] * wd_b[0]))
-    ja = tuple(J[i][0] * acc[0] + J[i][1] * acc[1] + J[i][2] * acc[2] for i in range(3))
+    h1 = j11 * w1 + j12 * w2 + j13 * w3
+    h2 = j21 * w1 + j22 * w2 + j23 * w3
+    h3 = j31 * w1 + j32 * w2 + j33 * w3
+    # acc = M_e omega_dot_d - omega_e x M_e omega_d  (the reference's contribution to omega_e_dot)
+    e1, e2, e3 = we
+    b1, b2, b3 = wd_b
+    c1 = wdd_b[0] - (e2 * b3 - e3 * b2)
+    c2 = wdd_b[1] - (e3 * b1 - e1 * b3)
+    c3 = wdd_b[2] - (e1 * b2 - e2 * b1)
     # -R0 = omega x J0 omega + J0 acc
-    ff = ((w2 * h[2] - w3 * h[1]) + ja[0],
-          (w3 * h[0] - w1 * h[2]) + ja[1],
-          (w1 * h[1] - w2 * h[0]) + ja[2])
+    ff = ((w2 * h3 - w3 * h2) + j11 * c1 + j12 * c2 + j13 * c3,
+          (w3 * h1 - w1 * h3) + j21 * c1 + j22 * c2 + j23 * c3,
+          (w1 * h2 - w2 * h1) + j31 * c1 + j32 * c2 + j33 * c3)
     return Tracking(se, we, s, ff, q, math.degrees(principal_angle(se)))
 
 
@@ -88,14 +91,19 @@ def _switch(x: float, width: float) -> float:
 
 def torque(p: ControlParams, tr: Tracking, K: float, S, Phi: float):
     """(u_cmd, u): commanded torque and the torque after per-axis saturation (N m)."""
-    s = tr.s
+    s1, s2, s3 = tr.s
+    q1, q2, q3 = tr.q
     g = p.d0 + Phi
     bl = p.boundary_layer
-    v = tuple(tr.q[k] + g * _switch(s[k], bl) + K * s[k] - S[k] for k in range(3))
-    gv = Ginv_times(tr.sigma_e, v)
-    J = p.J0
-    ff = tr.feedforward
-    u_cmd = tuple(ff[i] - (J[i][0] * gv[0] + J[i][1] * gv[1] + J[i][2] * gv[2]) for i in range(3))
+    v = (q1 + g * _switch(s1, bl) + K * s1 - S[0],
+         q2 + g * _switch(s2, bl) + K * s2 - S[1],
+         q3 + g * _switch(s3, bl) + K * s3 - S[2])
+    x1, x2, x3 = Ginv_times(tr.sigma_e, v)
+    (j11, j12, j13), (j21, j22, j23), (j31, j32, j33) = p.J0
+    f1, f2, f3 = tr.feedforward
+    u_cmd = (f1 - (j11 * x1 + j12 * x2 + j13 * x3),
+             f2 - (j21 * x1 + j22 * x2 + j23 * x3),
+             f3 - (j31 * x1 + j32 * x2 + j33 * x3))
     um = p.u_max
     if um is None:
         return u_cmd, u_cmd

@@ -1,0 +1,72 @@
+"""swarm-run end to end: outputs, summary, exit codes, and what is (not) written on errors."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from swarm_fmu import read_mcap
+from swarm_fmu.mcaplog.reader import read_metadata, read_attachment
+from swarm_fmu_runner.cli import main
+
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+
+
+def test_run_writes_the_log_and_prints_the_summary(paper, fmu_build_dir, tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    rc = main([str(paper), "--set", "simulation.t_end=2", "--fmu-dir", str(fmu_build_dir), "-o", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "settle 0.01 deg" in text and "sat1-sat2" in text and "real-time factor" in text
+    frames = read_mcap(out)
+    assert {"/sat/sat1/state", "/reference", "/pairs", "/link/sat2/sat1", "/tf"} <= set(frames)
+    st = frames["/sat/sat1/state"]
+    assert len(st) == 21 and st.index[-1] == pytest.approx(2.0)            # log_every 10 at h = 0.01
+    assert st["theta_err_deg"].iloc[0] == pytest.approx(143.95, abs=0.05)    # 216 deg the long way -> 144
+    meta = read_metadata(out)["swarm_fmu"]
+    assert meta["engine"] == "fmu" and meta["scenario"] == "paper" and meta["h"] == "0.01"
+    assert read_attachment(out, "scenario.yaml") == paper.read_bytes()
+
+
+def test_bad_scenario_lists_every_problem_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    text = Path(__file__).resolve().parents[2].joinpath("scenarios", "paper.yaml").read_text()
+    text = text.replace("  a: 0.6", "  a: -0.6").replace("  alpha: 5/7", "  alpha: 1.5")
+    bad.write_text(text)
+    out = tmp_path / "out.mcap"
+    out.write_bytes(b"previous result")
+    p = subprocess.run(SWARM_RUN + [str(bad), "-o", str(out)], capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr
+    lines = [l for l in p.stderr.splitlines() if l.startswith(str(bad))]
+    assert any(":controller.a:" in l.replace(" ", "") or "controller.a" in l for l in lines)
+    assert any("controller.alpha" in l for l in lines)
+    assert all(l.split(":")[1].isdigit() for l in lines)                    # file:line:...
+    assert out.read_bytes() == b"previous result"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["bad.yaml", "out.mcap"]
+
+
+def test_unknown_override_is_a_usage_error(paper, tmp_path):
+    p = subprocess.run(SWARM_RUN + [str(paper), "--set", "simulation.t_edn=3", "-o", str(tmp_path / "x.mcap")],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "t_edn" in p.stderr and "Traceback" not in p.stderr
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("engine", ["fmu", "direct"])
+def test_failure_mid_run_names_the_instance_and_time_and_keeps_a_valid_log(paper, fmu_build_dir, tmp_path, engine):
+    out = tmp_path / "div.mcap"
+    out.write_bytes(b"previous result")
+    p = subprocess.run(SWARM_RUN + [str(paper), "--engine", engine, "--fmu-dir", str(fmu_build_dir),
+                                    "--set", "simulation.h=0.5", "--set", "controller.u_max=null",
+                                    "--set", "simulation.t_end=50", "--set", "simulation.log_every=1",
+                                    "-o", str(out)], capture_output=True, text=True)
+    assert p.returncode == 1
+    assert "Traceback" not in p.stderr
+    assert "'sat1.dynamics'" in p.stderr and "t = 1 s" in p.stderr and "non-finite" in p.stderr
+    assert out.read_bytes() == b"previous result"
+    failed = tmp_path / "div.failed.mcap"
+    frames = read_mcap(failed)
+    assert list(frames["/sat/sat1/state"].index) == [0.0, 0.5, 1.0]         # every step up to the failure
+    assert read_metadata(failed)["swarm_fmu_status"]["status"] == "failed"
