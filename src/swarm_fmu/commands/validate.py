@@ -1,0 +1,27 @@
+"""`swarm-fmu validate [DIR]`: fmpy's validation on each FMU, every problem printed."""
+import sys
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser("validate", help="run fmpy's validation on each FMU; non-zero exit on any problem")
+    p.add_argument("dir", nargs="?", help="folder with .fmu files, or one .fmu (default fmus/build/)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from fmpy.validation import validate_fmu
+    from swarm_fmu_fmus.build import DEFAULT_DIR
+    folder = Path(args.dir or DEFAULT_DIR)
+    fmus = sorted(folder.glob("*.fmu")) if folder.is_dir() else [folder]
+    if not fmus or not all(p.exists() for p in fmus):
+        print(f"swarm-fmu validate: no .fmu files in {folder} (run `swarm-fmu build` first)", file=sys.stderr)
+        return 2
+    bad = 0
+    for p in fmus:
+        problems = validate_fmu(str(p))
+        print(f"{p}: {'no problems found' if not problems else f'{len(problems)} problem(s)'}")
+        for prob in problems:
+            print(f"  {prob}")
+        bad += bool(problems)
+    return 1 if bad else 0
