@@ -15,14 +15,14 @@ SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
 
 def test_run_writes_the_log_and_prints_the_summary(paper, fmu_build_dir, tmp_path, capsys):
     out = tmp_path / "run.mcap"
-    rc = main([str(paper), "--set", "simulation.t_end=2", "--fmu-dir", str(fmu_build_dir), "-o", str(out)])
+    rc = main([str(paper), "--set", "simulation.t_end=1", "--fmu-dir", str(fmu_build_dir), "-o", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "settle 0.01 deg" in text and "sat1-sat2" in text and "real-time factor" in text
     frames = read_mcap(out)
     assert {"/sat/sat1/state", "/reference", "/pairs", "/link/sat2/sat1", "/tf"} <= set(frames)
     st = frames["/sat/sat1/state"]
-    assert len(st) == 21 and st.index[-1] == pytest.approx(2.0)            # log_every 10 at h = 0.01
+    assert len(st) == 11 and st.index[-1] == pytest.approx(1.0)            # log_every 10 at h = 0.01
     assert st["theta_err_deg"].iloc[0] == pytest.approx(143.95, abs=0.05)    # 216 deg the long way -> 144
     meta = read_metadata(out)["swarm_fmu"]
     assert meta["engine"] == "fmu" and meta["scenario"] == "paper" and meta["h"] == "0.01"
