@@ -2,7 +2,7 @@
 # communication delays", Aircraft Engineering and Aerospace Technology 85/3 (2013).
 # Every number below is from /work/shared/paper/EQUATIONS.md section 6 (the clean
 # restatement of the paper's example); the section / table each block checks
-# against is named in its comment. Format: docs/scenario-format-draft.md.
+# against is named in its comment. Format: docs/scenario-format.md.
 name: paper
 description: >-
   Scenario 1 of Liang, Sun, Wang (2013): four satellites, constant disturbances,

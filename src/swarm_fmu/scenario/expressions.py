@@ -7,7 +7,7 @@ numpy closures, compiled once and evaluated many times on whole time grids.
 Python's ``eval``/``exec``/code objects are never used, so nothing outside the
 whitelist can run: no attribute access, subscripts, strings, lambdas,
 comprehensions, keyword or starred arguments, f-strings, unknown names or
-functions. The language is specified in ``docs/scenario-format-draft.md``.
+functions. The language is specified in ``docs/scenario-format.md``.
 
 Public API: :func:`compile_expression`, :func:`compile_definitions`,
 :class:`Expression`, :class:`ExpressionError`, :data:`FUNCTIONS`,

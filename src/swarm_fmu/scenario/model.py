@@ -1,7 +1,7 @@
 """Frozen, typed records of a loaded scenario: the only thing downstream code sees.
 
 Produced by :func:`swarm_fmu.scenario.loader.load_scenario`; every value has
-been validated (see ``docs/scenario-format-draft.md``). Vectors are 3-tuples of
+been validated (see ``docs/scenario-format.md``). Vectors are 3-tuples of
 float, matrices 3-tuples of 3-tuples (row-major); satellite indices are 0-based
 positions in :attr:`Scenario.satellites`.
 """
@@ -177,6 +177,8 @@ class Scenario:
     warnings: tuple[str, ...] = ()   #: non-fatal findings, formatted like problems
     overrides: tuple[str, ...] = ()  #: the --set strings applied, in order
     effective_text: str = ""         #: the merged document (extends + overrides) as YAML
+    faults: object = None            #: faults.Faults: what goes wrong during the run (None: nothing)
+    sweep: object = None             #: sweep.Sweep: a grid / Monte Carlo over this scenario (None: one run)
 
     @property
     def output_path(self) -> str:

@@ -1,6 +1,6 @@
 """Turn a merged, located scenario document into :class:`~.model.Scenario` records.
 
-Every rule of ``docs/scenario-format-draft.md`` is checked here (the network
+Every rule of ``docs/scenario-format.md`` is checked here (the network
 section in :mod:`.network_check`); all problems are collected, then raised at
 once as a :class:`~.errors.ScenarioError`.
 """
@@ -13,10 +13,12 @@ from .errors import ScenarioError
 from .fields import Checker, Field, lookup
 from .model import MANIFOLDS, Controller, Output, Reference, Satellite, Scenario, Simulation
 from .network_check import build_network
+from .faults import build_faults
+from .sweep import build_sweep
 from .yaml_lines import BAD, PosDict
 
 TOP_KEYS = ("name", "description", "extends", "satellite_defaults", "satellites", "controller",
-            "reference", "network", "simulation", "output")
+            "reference", "network", "simulation", "output", "faults", "sweep")
 SAT_KEYS = ("name", "J0", "dJ", "sigma0", "omega0", "disturbance", "disturbance_scale", "controller")
 CTRL_KEYS = ("manifold", "a", "b", "alpha", "eps", "d0", "u_max", "boundary_layer")
 SIM_KEYS = ("t_end", "h", "substeps", "log_every", "seed", "tolerances_deg")
@@ -247,6 +249,8 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
     out_path = None
     if f is not None and ck.mapping(f, ("path",)) and (g := f.child("path")) is not None and g.value is not None:
         out_path = ck.string(g, expected="a file path, or null for out/<name>.mcap")
+    faults = build_faults(ck, root, sat_names, sim)
+    sweep = build_sweep(ck, root)
     satellites = []
     for s in sats:
         if s is None or ref is None:
@@ -264,5 +268,5 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
                     network=network, simulation=sim, output=Output(path=out_path),
                     source_path=source_path, source_text=source_text,
                     warnings=tuple(str(w) for w in ck.warnings), overrides=tuple(overrides),
-                    effective_text=effective_text)
+                    effective_text=effective_text, faults=faults, sweep=sweep)
 
