@@ -28,6 +28,9 @@ def _parser():
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
     ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default fmus/build/)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary table")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="sweeps: number of local Dask worker processes (default: the number of cores)")
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="sweeps: use this existing Dask scheduler instead")
     return ap
 
 
@@ -69,6 +72,9 @@ def main(argv=None) -> int:
         return EXIT_USAGE
     for w in scenario.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    if scenario.sweep is not None:           # many runs: one MCAP each plus summary.csv
+        from .sweep import run_sweep
+        return run_sweep(scenario, args)
     out = _output_path(args, scenario)
     return execute(scenario, out, engine=args.engine, fmu_dir=args.fmu_dir, quiet=args.quiet)
 
