@@ -18,3 +18,6 @@ def test_the_variables_table_in_the_docs_is_current(fmu_dir):
         "the FMUs changed: regenerate with `python docs/fmu_variables_table.py DIR` and paste"
     for name in gen.FMUS:                       # every causality the FMUs use appears
         assert f"#### {name}" in found.group(1)
+    readme = (DOCS.parent / "README.md").read_text(encoding="utf-8")
+    found = re.search(r"<!-- variables: begin[^>]*-->\n(.*?)<!-- variables: end -->", readme, re.S)
+    assert found and found.group(1).strip() == gen.tables(fmu_dir).strip(), "README's variables table is stale"
