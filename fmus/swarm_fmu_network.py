@@ -1,0 +1,190 @@
+"""SwarmNetwork: the swarm's communication network as an FMU of its own (for SSP export).
+
+One FMU per exported scenario: its links, delays and weights, evaluated on the scenario's time
+grid, are baked into resources/swarm_network_tables.npz (see swarm_fmu.ssp.network_tables) and
+loaded at instantiation, with the scenario's link faults (packet loss, jitter, drop-outs, silent
+senders, seed) if any. It wraps swarm_fmu.network.Network, so it needs numpy in the host.
+
+Variables (satellite names from the scenario, quoted unless identifiers; FMI structured names):
+- inputs  `<sat>.s[1..3]`: each satellite's sliding variable s_j at the FMU's current time;
+- outputs per receiver `<sat>.coord_K`, `<sat>.coord_S[1..3]`, `<sat>.coord_Phi`, the
+  controller's coord_* inputs: K_i = sum k^i, S_i = sum k^j s_j(t - T_ij), Phi_i = sum k^s |.|^1/2.
+
+Time and direct feedthrough. The FMU's time is t_k = k h with k = round(t / h) from doStep's
+currentCommunicationPoint (k = 0 after initialization). Its outputs at t_k are a function of the
+inputs just set, taken as s_j(t_k) (sample k of the history, replaced whenever the inputs change
+before the step), and of the samples committed before: coord_S/coord_Phi of a receiver depend
+directly on the s of each of its senders (a zero delay reads s_j(t_k)); coord_K depends on time
+only. doStep(t_k, h) commits sample k and moves to t_{k+1}. A master that reads the outputs only
+after doStep, without setting fresh inputs first, sees sample k+1 = s_j(t_k): the ZOH of the
+stale inputs. State (get/set FMU state): the grid index and the samples so far.
+"""
+import importlib
+import importlib.util
+import json
+import re
+import sys
+from pathlib import Path
+
+try:                                   # inside the .fmu: a top-level module in resources/
+    from swarm_fmu_slave import SwarmSlave
+except ImportError:                    # in the source tree: the swarm_fmu_fmus package
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+
+import numpy as np
+from pythonfmu.enums import Fmi2Status
+
+TABLES = "swarm_network_tables.npz"    # = swarm_fmu.ssp.network_tables.FILE_NAME
+FORMAT = 1
+SNAP = 1e-6                            # |t / h - k| allowed for a grid time, in steps
+
+
+def var_prefix(name):
+    """A satellite's name as the first part of an FMI structured name (quoted unless an identifier)."""
+    return name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) else f"'{name}'"
+
+
+def _network_module(resources):
+    """swarm_fmu.network: the host's, else the copy bundled in this FMU's resources/swarm_fmu,
+    imported as the package `swarm_fmu_bundled` (another FMU's bundled swarm_fmu, core only, may
+    already own the name swarm_fmu)."""
+    try:
+        import swarm_fmu.network
+        return swarm_fmu.network
+    except ImportError:
+        pass
+    if "swarm_fmu_bundled" not in sys.modules:
+        pkg = Path(resources) / "swarm_fmu"
+        spec = importlib.util.spec_from_file_location("swarm_fmu_bundled", pkg / "__init__.py",
+                                                      submodule_search_locations=[str(pkg)])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["swarm_fmu_bundled"] = module
+        spec.loader.exec_module(module)
+    return importlib.import_module("swarm_fmu_bundled.network")
+
+
+def _link_faults(network_module, text):
+    """The LinkFaults of the tables' JSON (None for ""), from the network module's own package."""
+    if not text:
+        return None
+    f = json.loads(text)
+    faults = importlib.import_module(f"{network_module.__package__}.network_faults")
+    tuples = lambda rows: tuple(tuple(r) for r in rows)
+    return faults.LinkFaults(loss=None if f["loss"] is None else tuple(f["loss"]),
+                             jitter=None if f["jitter"] is None else tuple(f["jitter"]),
+                             dropouts=tuples(f["dropouts"]), silent=tuples(f["silent"]), seed=int(f["seed"]))
+
+
+def _load_tables(resources):
+    with np.load(Path(resources) / TABLES, allow_pickle=False) as z:
+        t = {k: z[k] for k in z.files}
+    if int(t["format"]) != FORMAT:
+        raise ValueError(f"{TABLES}: format {int(t['format'])}, this FMU reads {FORMAT}")
+    return t
+
+
+class SwarmNetwork(SwarmSlave):
+    description = "Delay/topology network of a satellite swarm: delayed, weighted s_j per receiver (swarm-fmu)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.tables = t = _load_tables(self.resources)
+        names = [var_prefix(str(x)) for x in t["names"]]
+        snd, rcv = t["senders"].tolist(), t["receivers"].tolist()
+        self.n, self.h = len(names), float(t["h"])
+        self.n_steps = t["delay"].shape[0] - 1
+        self.description = f"{self.description}; scenario {str(t['scenario'])!r}, {len(snd)} links"
+        vrs = [self.input(f"{name}.s", (0.0,) * 3, f"sliding variable s of {name}, 1/s") for name in names]
+        self.vr_s = vrs[0]
+        outs = []
+        for i, name in enumerate(names):
+            senders = sorted({j for j, r in zip(snd, rcv) if r == i})
+            deps = [vrs[j] + c for j in senders for c in range(3)]
+            outs.append(self.output(f"{name}.coord_K", (0.0,), f"K of {name}: sum of k^i over its links, 1/s"))
+            self.output(f"{name}.coord_S", (0.0,) * 3, f"S of {name}: sum of k^j s_j(t - T), 1/s2", deps)
+            self.output(f"{name}.coord_Phi", (0.0,), f"Phi of {name}: sum of k^s |s_j(t - T)|^1/2, rad/s2", deps)
+        self.vr_out = outs[0]            # n blocks [K, S1, S2, S3, Phi], one per receiver
+        self.net = None
+        self.k = 0                     # grid index of the FMU's current time
+        self.samples = []              # s of every satellite (3n floats) at t_0 .. t_k (last: tentative)
+        self.fresh = False             # outputs reflect the current inputs
+        self.start_time = 0.0
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.start_time = start_time or 0.0
+
+    def validate(self):
+        if abs(self.start_time) > SNAP * self.h:
+            return [f"start time {self.start_time} s: the network's tables start at t = 0"]
+        return []
+
+    def initialize(self):
+        t, module = self.tables, _network_module(self.resources)
+        faults = _link_faults(module, str(t["faults"]))
+        self.net = module.Network(self.n, t["senders"], t["receivers"], self.h, t["delay"], t["k_i"],
+                                  t["k_j"], t["k_s"], **({"faults": faults} if faults is not None else {}))
+        self.k, self.samples, self.fresh = 0, [], False
+
+    # ---- the history: sample k is replaced while the FMU is at t_k ----------------------------
+    def _store(self, k):
+        s = tuple(self.r[self.vr_s:self.vr_s + 3 * self.n])
+        if len(self.samples) == k + 1:
+            if self.samples[k] == s:
+                return
+            self.samples[k] = s
+            self.net._next = k         # Network.push has no "replace"; sample k is the last pushed
+        else:
+            self.samples.append(s)
+        self.net.push(k, [s[3 * j:3 * j + 3] for j in range(self.n)])
+
+    def _evaluate(self):
+        self._store(self.k)
+        rows = self.net.coordination_rows(self.k)
+        self.put(self.vr_out, [x for row in rows for x in row])
+        self.fresh = True
+
+    # ---- FMI -----------------------------------------------------------------------------------
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self.fresh = False
+
+    def get_real(self, vrs):
+        if not self.fresh and self.net is not None and self.invalid is None:
+            try:
+                self._evaluate()
+            except Exception as e:    # never let an exception reach pythonfmu (fmi2Fatal)
+                self.invalid = f"evaluating the outputs at t = {self.k * self.h:g} s failed: {e!r}"
+                self.log(f"{self.instance_name}: {self.invalid}", Fmi2Status.error)
+        return super().get_real(vrs)
+
+    def step(self, t, h):
+        k = round(t / self.h)
+        if abs(t / self.h - k) > SNAP or abs(h / self.h - 1.0) > SNAP:
+            self.log(f"{self.instance_name}: doStep(t={t!r}, h={h!r}) is off the grid t_k = k * {self.h!r}",
+                     Fmi2Status.error)
+            return False
+        if k != self.k or k + 1 > self.n_steps:
+            self.log(f"{self.instance_name}: doStep from step {k} (t = {t!r} s): expected step {self.k},"
+                     f" at most {self.n_steps - 1} (the tables end at t = {self.n_steps * self.h:g} s)",
+                     Fmi2Status.error)
+            return False
+        self._store(k)                 # commit s_j(t_k): the inputs as they are now
+        self.k, self.fresh = k + 1, False
+        return True
+
+    # ---- whole state ---------------------------------------------------------------------------
+    def _get_fmu_state(self):
+        return {"r": list(self.r), "invalid": self.invalid, "k": self.k,
+                "samples": [list(s) for s in self.samples]}
+
+    def _set_fmu_state(self, state):
+        self.r[:] = state["r"]
+        self.invalid = state["invalid"]
+        if self.invalid is None and self.net is not None:
+            self.initialize()
+            for k, s in enumerate(state["samples"]):
+                self.r[self.vr_s:self.vr_s + 3 * self.n] = s
+                self._store(k)
+            self.r[:] = state["r"]
+            self.k = state["k"]
+        self.fresh = False
