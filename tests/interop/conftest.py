@@ -74,7 +74,8 @@ def host_run(fmu_dir, tmp_path_factory):
             out = tmp_path_factory.mktemp(host) / "trace.json"
             env = {**os.environ, "TMPDIR": str(out.parent)}      # where the tools extract the FMUs
             p = subprocess.run([sys.executable, str(HERE / "hosts.py"), host, str(fmu_dir), str(SINGLE), str(out)],
-                               capture_output=True, text=True, timeout=300, env=env)
+                               capture_output=True, text=True, timeout=300, env=env,
+                               cwd=out.parent)                  # proxyfmu writes logs/ into the cwd
             assert p.returncode == 0, f"{host} exited with {p.returncode}:\n{p.stderr[-3000:]}"
             d = json.loads(out.read_text())
             cache[host] = {"t": np.array(d["t"]), "x": np.array(d["x"])}
