@@ -110,7 +110,9 @@ class AttitudeController(SwarmSlave):
         self.fresh = False
 
     def get_real(self, vrs):
-        if not self.fresh and self.params is not None:
+        if not self.initialized:
+            self._preview()
+        elif not self.fresh:
             self._evaluate()
         r = self.r
         return [r[vr] for vr in vrs]
@@ -132,6 +134,9 @@ class AttitudeController(SwarmSlave):
         self.put(self.vr_ucmd, u_cmd)
         self.put(self.vr_u, u)
         self.fresh = True
+
+    def preview(self):
+        self.initialize()
 
     def step(self, t, h):
         if not self.fresh:

@@ -1,7 +1,12 @@
-"""SatelliteDynamics: a rigid satellite, J omega_dot = -omega x J omega + u + d, MRP attitude.
+"""SatelliteDynamics: a rigid satellite, J omega_dot = -omega x J omega + u_a + d, MRP attitude.
 
 Thin shell over swarm_fmu.core.rigid_body: RK4 with `substeps` per communication step, the
-input torque held over the step, shadow-set switching when |sigma_BN| > 1.
+applied torque held over the step, shadow-set switching when |sigma_BN| > 1.
+
+Actuator faults: the applied torque u_a of a step starting at t is `actuator_stuck_B` if
+t >= `actuator_fail_time` (default 1e300: never), else the input torque_B plus `torque_bias_B`
+(exactly torque_B when the bias is zero). `torque_applied_B` outputs u_a for the next step,
+from the torque_B just set (direct feedthrough) and the FMU's time (the end of the last step).
 """
 try:                                   # inside the .fmu: a top-level module in resources/
     from swarm_fmu_slave import SwarmSlave
@@ -21,7 +26,7 @@ EYE = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 class SatelliteDynamics(SwarmSlave):
     description = "Rigid-body attitude dynamics with MRP kinematics (swarm-fmu)"
-    state_attrs = ("sigma", "omega", "shadow_switches")
+    state_attrs = ("sigma", "omega", "shadow_switches", "t_next", "biased")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -30,12 +35,22 @@ class SatelliteDynamics(SwarmSlave):
         self.vr_omega0 = self.param("omega0", (0.0,) * 3, "initial body rate omega_BN_B, rad/s")
         self.vr_dist = self.param("disturbance_B", (0.0,) * 3, "constant disturbance torque, body frame, N.m")
         self.int_param("substeps", 1, "RK4 substeps per communication step, 1")
-        self.vr_u = self.input("torque_B", (0.0,) * 3, "applied control torque, body frame, N.m")
+        self.vr_u = self.input("torque_B", (0.0,) * 3, "control torque to apply (see torque_applied_B), body frame, N.m")
         self.vr_sigma = self.output("sigma_BN", (0.0,) * 3, "MRP of body B w.r.t. inertial N (short set), 1")
         self.vr_omega = self.output("omega_BN_B", (0.0,) * 3, "body rate w.r.t. N in body frame, rad/s")
         self.int_output("shadow_switches", "number of switches to the MRP shadow set so far, 1")
+        # added last, so the value references above stay what they were
+        self.vr_fail = self.param("actuator_fail_time", (1e300,),
+                                  "from the first step starting at or after this time the actuators are stuck, s")
+        self.vr_stuck = self.param("actuator_stuck_B", (0.0,) * 3, "torque of the failed actuators, body frame, N.m")
+        self.vr_bias = self.param("torque_bias_B", (0.0,) * 3, "actuator bias added to torque_B before failure, N.m")
+        self.vr_applied = self.output("torque_applied_B", (0.0,) * 3,
+                                      "torque the actuators apply over the next step, body frame, N.m",
+                                      depends_on=range(self.vr_u, self.vr_u + 3))
         self.sigma = self.omega = (0.0, 0.0, 0.0)
         self.body = None
+        self.t_next = 0.0            # start of the next step: setupExperiment, then t + h
+        self.biased = False
 
     def _J(self):
         r = self.r[self.vr_J:self.vr_J + 9]
@@ -45,22 +60,50 @@ class SatelliteDynamics(SwarmSlave):
         problems = [f"J: {p}" for p in inertia_problems(self._J())]
         if self.substeps < 1:
             problems.append(f"substeps: must be >= 1, got {self.substeps}")
+        if self.r[self.vr_fail] != self.r[self.vr_fail]:
+            problems.append("actuator_fail_time: must be a number, got nan")
+        for name, vr in (("actuator_stuck_B", self.vr_stuck), ("torque_bias_B", self.vr_bias)):
+            if not all(math.isfinite(x) for x in self.vec(vr)):
+                problems.append(f"{name}: must be finite, got {self.vec(vr)}")
         return problems
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.t_next = start_time
 
     def initialize(self):
         self.body = rigid_body.Body.from_inertia(self._J())
         self.sigma = short(self.vec(self.vr_sigma0))
         self.omega = self.vec(self.vr_omega0)
         self.shadow_switches = 0
+        self.biased = any(self.vec(self.vr_bias))
         self._publish()
 
     def _publish(self):
         self.put(self.vr_sigma, self.sigma)
         self.put(self.vr_omega, self.omega)
+        self.put(self.vr_applied, self.applied(self.t_next))
+
+    def applied(self, t):
+        """The torque the actuators apply over a step starting at t."""
+        r = self.r
+        if t >= r[self.vr_fail]:
+            return self.vec(self.vr_stuck)
+        u, b = self.vr_u, self.vr_bias
+        if self.biased:
+            return (r[u] + r[b], r[u + 1] + r[b + 1], r[u + 2] + r[b + 2])
+        return (r[u], r[u + 1], r[u + 2])
+
+    def set_real(self, vrs, values):
+        r = self.r
+        for vr, v in zip(vrs, values):
+            r[vr] = v
+        a = self.vr_applied
+        r[a:a + 3] = self.applied(self.t_next)
 
     def step(self, t, h):
-        r, u, d = self.r, self.vr_u, self.vr_dist
-        torque = (r[u] + r[d], r[u + 1] + r[d + 1], r[u + 2] + r[d + 2])
+        r, d = self.r, self.vr_dist
+        a = self.applied(t)
+        torque = (a[0] + r[d], a[1] + r[d + 1], a[2] + r[d + 2])
         self.sigma, self.omega, sw = rigid_body.propagate(self.body, self.sigma, self.omega, torque,
                                                           h, self.substeps)
         self.shadow_switches += sw
@@ -69,6 +112,7 @@ class SatelliteDynamics(SwarmSlave):
             self.log(f"{self.instance_name}: the state became non-finite in the step from t={t!r} s "
                      f"(sigma={sig}, omega={om}); the motion diverged", Fmi2Status.error)
             return False
+        self.t_next = t + h
         self._publish()
 
     def _set_fmu_state(self, state):

@@ -40,6 +40,9 @@ class AttitudeReference(SwarmSlave):
         self.sigma = short(self.vec(self.vr_sigma0))
         self._publish(self.start_time)
 
+    def preview(self):
+        self.initialize()
+
     def _publish(self, t):
         self.put(self.vr_sigma, self.sigma)
         self.put(self.vr_omega, self.motion.omega(t))

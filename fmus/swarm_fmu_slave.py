@@ -33,6 +33,7 @@ class SwarmSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.r = []                  # Real values by value reference (None for other types)
         self.invalid = None          # str: why the parameters were refused
+        self.initialized = False     # exitInitializationMode done
         self._deps = {}              # output vr -> list of input vrs it depends on (None = all)
 
     # ---- declaring variables -------------------------------------------------------------
@@ -96,8 +97,19 @@ class SwarmSlave(Fmi2Slave):
 
     # ---- fast value access ---------------------------------------------------------------
     def get_real(self, vrs):
+        if not self.initialized:
+            self._preview()
         r = self.r
         return [r[vr] for vr in vrs]
+
+    def _preview(self):
+        """In Initialization Mode, outputs follow the parameters and inputs set so far, so a
+        master that exchanges initial values (libcosim, Ecos) sees consistent ones at t0."""
+        try:
+            if not self.validate():
+                self.preview()
+        except Exception:            # incomplete parameters: keep the start values
+            pass
 
     def set_real(self, vrs, values):
         r = self.r
@@ -114,6 +126,7 @@ class SwarmSlave(Fmi2Slave):
                     self.log(f"{self.instance_name}: invalid parameter: {p}", Fmi2Status.error)
                 return
             self.initialize()
+            self.initialized = True
         except Exception:            # never let an exception reach pythonfmu (fmi2Fatal)
             self.invalid = traceback.format_exc(limit=3)
             self.log(f"{self.instance_name}: initialization failed: {self.invalid}", Fmi2Status.error)
@@ -165,6 +178,9 @@ class SwarmSlave(Fmi2Slave):
 
     def initialize(self):
         pass
+
+    def preview(self):
+        """Compute the outputs from the current parameters and inputs (Initialization Mode)."""
 
     def step(self, t, h):
         raise NotImplementedError

@@ -2,6 +2,18 @@
 import numpy as np
 
 from swarm_fmu.network import Network
+from swarm_fmu.network_faults import LinkFaults
+
+
+def link_faults(scenario) -> LinkFaults | None:
+    """The scenario's network faults for the network block (None: none), seeded by simulation.seed."""
+    f = scenario.faults
+    if f is None or not f.on_links:
+        return None
+    return LinkFaults(loss=f.packet_loss, jitter=f.jitter,
+                      dropouts=tuple((d.link, d.start, d.end) for d in f.dropouts),
+                      silent=tuple((s.satellite, s.start, s.hold) for s in f.silent),
+                      seed=scenario.simulation.seed)
 
 
 def make_network(scenario) -> Network:
@@ -12,7 +24,7 @@ def make_network(scenario) -> Network:
     ev = scenario.network.evaluate(t)
     return Network(len(scenario.satellites), np.array([l.sender for l in links], dtype=int),
                    np.array([l.receiver for l in links], dtype=int), sim.h,
-                   ev["delay"], ev["k_i"], ev["k_j"], ev["k_s"])
+                   ev["delay"], ev["k_i"], ev["k_j"], ev["k_s"], faults=link_faults(scenario))
 
 
 def make_plant(scenario, engine: str, fmu_dir=None):

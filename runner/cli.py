@@ -2,7 +2,9 @@
 
 Exit codes: 0 success; 2 bad scenario or usage (every problem listed, nothing written);
 1 failure during the run (which FMU, at what time, with its log; the partial MCAP is kept
-as <name>.failed.mcap); 130 / 143 interrupted by SIGINT / SIGTERM (<name>.interrupted.mcap).
+as <name>.failed.mcap); 130 / 143 interrupted by SIGINT / SIGTERM (<name>.interrupted.mcap,
+holding every step up to the one at which the signal was noticed). An existing <name>.mcap is
+only ever replaced by a successful run.
 """
 import argparse
 import signal
@@ -11,10 +13,43 @@ import time
 from pathlib import Path
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+SIGNALS = {signal.SIGINT: ("interrupted by SIGINT", 130), signal.SIGTERM: ("terminated by SIGTERM", 143)}
 
 
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so the log is finalized."""
+class Interrupted(Exception):
+    """SIGINT / SIGTERM received; raised by the master's sinks between two steps."""
+
+    def __init__(self, signum):
+        self.signum = signum
+        super().__init__(SIGNALS[signum][0])
+
+
+class StopOnSignal:
+    """While active, SIGINT and SIGTERM only set a flag; as a sink it raises Interrupted at the
+    next step boundary. Raising from the handler itself would fire inside an FMU's Python code
+    (the FMUs run in this interpreter), where pythonfmu turns it into fmi2Fatal. A signal that
+    was ignored when the run started (e.g. SIGINT in a background job) stays ignored."""
+
+    def __init__(self):
+        self.signum, self._previous = None, {}
+
+    def __enter__(self):
+        for sig in SIGNALS:
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                self._previous[sig] = signal.signal(sig, self._note)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        return False
+
+    def _note(self, signum, frame):
+        self.signum = self.signum or signum
+
+    def __call__(self, k, t, plant, network, s):
+        if self.signum is not None:
+            raise Interrupted(self.signum)
 
 
 def _parser():
@@ -81,6 +116,11 @@ def main(argv=None) -> int:
 
 def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int:
     """Build what the run needs, run it, finalize the log; returns the exit code."""
+    with StopOnSignal() as stop:       # from here on a signal stops the run at a step boundary
+        return _execute(scenario, out, engine, fmu_dir, quiet, stop)
+
+
+def _execute(scenario, out: Path, engine, fmu_dir, quiet, stop) -> int:
     import swarm_fmu
     from swarm_fmu.mcaplog.writer import McapRecorder
     from .build_run import make_plant, make_network
@@ -100,30 +140,30 @@ def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int
     rec = McapRecorder(out, satellites=names, links=[(l.sender_name, l.receiver_name) for l in scenario.network.links],
                        metadata=meta, attachments=attachments)
     summary = SummarySink(scenario)
-    sinks = [McapSink(rec, sim.log_every, sim.n_steps), summary]
+    sinks = [McapSink(rec, sim.log_every, sim.n_steps), summary, stop]   # stop last: step k is logged
     bar = None
     if not quiet and sys.stderr.isatty():
         from tqdm import tqdm
         bar = tqdm(total=sim.n_steps, unit="step", desc=scenario.name, leave=False)
     progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
     status, code, message = "ok", EXIT_OK, ""
     try:
         run(scenario, plant, network, sinks, progress)
     except FmuError as e:
         status, code, message = "failed", EXIT_FAILED, str(e)
-    except KeyboardInterrupt:
-        status, code, message = "interrupted", 130, "interrupted by SIGINT"
-    except Terminated:
-        status, code, message = "interrupted", 143, "terminated by SIGTERM"
+    except Interrupted as e:
+        status, (message, code) = "interrupted", SIGNALS[e.signum]
+    except KeyboardInterrupt:          # SIGINT through a handler installed by someone else
+        status, (message, code) = "interrupted", SIGNALS[signal.SIGINT]
     except Exception as e:             # a bug, not bad input: keep the log, say what happened
         status, code, message = "failed", EXIT_FAILED, f"internal error: {e!r}"
     finally:
-        signal.signal(signal.SIGTERM, previous)
         if bar:
             bar.close()
-        final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
-        plant.close()
+        try:
+            final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
+        finally:
+            plant.close()              # an instance that went fatal is left alone (fmi.Instance)
     wall = time.perf_counter() - t0
     if code != EXIT_OK:
         done = (summary.steps - 1) * sim.h if summary.steps else 0.0
@@ -133,10 +173,6 @@ def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int
     if not quiet:
         print_summary(summary.table(), summary.tolerances, wall, sim.t_end, out)
     return EXIT_OK
-
-
-def _raise_terminated(signum, frame):
-    raise Terminated()
 
 
 if __name__ == "__main__":

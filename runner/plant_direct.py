@@ -9,6 +9,7 @@ import math
 from swarm_fmu.core import rigid_body, reference, control
 from swarm_fmu.core.mrp import short
 from swarm_fmu.core.sliding import Manifold
+from swarm_fmu.scenario.faults import fail_time_parameter
 
 from .fmi import FmuError
 
@@ -24,7 +25,12 @@ class DirectPlant:
         self.t_ref = 0.0
         self.names = [sat.name for sat in scenario.satellites]
         self.bodies, self.params, self.state, self.dist = [], [], [], []
-        for sat in scenario.satellites:
+        faults, h = scenario.faults, scenario.simulation.h
+        self.actuators = []         # per satellite: None, or (fail time, stuck, bias, biased) as in the FMU
+        for i, sat in enumerate(scenario.satellites):
+            act = faults.actuator(i) if faults is not None else None
+            self.actuators.append(None if act is None else (
+                fail_time_parameter(act, h), tuple(act.stuck_B), tuple(act.bias_B), any(act.bias_B)))
             c = sat.controller
             self.bodies.append(rigid_body.Body.from_inertia(sat.J))
             self.params.append(control.ControlParams(
@@ -32,9 +38,12 @@ class DirectPlant:
                 Manifold(c.manifold, c.a, c.b, c.alpha, c.eps), c.d0, c.u_max, c.boundary_layer))
             self.state.append((short(tuple(sat.sigma0)), tuple(float(x) for x in sat.omega0)))
             self.dist.append(tuple(float(x) for x in sat.disturbance))
+        self.any_actuator = any(a is not None for a in self.actuators)
         self.x = self.ref = self.out = self.tracks = None
+        self.t = 0.0
 
     def sliding(self, t):
+        self.t = t
         m, tr_t = self.motion, self.t_ref
         wd, wdd = m.omega(tr_t), m.omega_dot(tr_t)
         self.ref = list(self.sigma_d) + list(wd) + list(wdd)
@@ -47,6 +56,16 @@ class DirectPlant:
         for p, tr, c in zip(self.params, self.tracks, coordination):
             u_cmd, u = control.torque(p, tr, c[0], (c[1], c[2], c[3]), c[4])
             self.out.append(list(u_cmd) + list(u) + list(tr.sigma_e) + list(tr.omega_e) + [tr.theta_deg])
+        if not self.any_actuator:
+            return
+        for o, act in zip(self.out, self.actuators):   # SatelliteDynamics.applied: what it outputs and applies
+            if act is None:
+                continue
+            fail, stuck, b, biased = act
+            if self.t >= fail:
+                o[3:6] = stuck
+            elif biased:
+                o[3:6] = (o[3] + b[0], o[4] + b[1], o[5] + b[2])
 
     def advance(self, t, h):
         self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 from fmpy import extract
 
+from swarm_fmu.scenario.faults import fail_time_parameter
+
 from .fmi import Fmu, Instance
 
 V3 = lambda name: [f"{name}[{k}]" for k in (1, 2, 3)]
@@ -28,9 +30,15 @@ def _vec(name, v):
     return dict(zip(V3(name), (float(x) for x in v)))
 
 
-def dynamics_parameters(sat, substeps):
-    return {**_flat("J", sat.J), **_vec("sigma0", sat.sigma0), **_vec("omega0", sat.omega0),
-            **_vec("disturbance_B", sat.disturbance), "substeps": int(substeps)}
+def dynamics_parameters(sat, substeps, actuator=None, h=None):
+    """The dynamics FMU's parameters; `actuator` (scenario.faults.Actuator, needs the step h)
+    adds the actuator fault (fail time snapped on the grid: see fail_time_parameter)."""
+    p = {**_flat("J", sat.J), **_vec("sigma0", sat.sigma0), **_vec("omega0", sat.omega0),
+         **_vec("disturbance_B", sat.disturbance), "substeps": int(substeps)}
+    if actuator is not None:
+        p.update({"actuator_fail_time": fail_time_parameter(actuator, h),
+                  **_vec("actuator_stuck_B", actuator.stuck_B), **_vec("torque_bias_B", actuator.bias_B)})
+    return p
 
 
 def controller_parameters(sat):
@@ -59,12 +67,16 @@ class FmuPlant:
         self.read_ref = ref.real_reader(REF_OUT)
         self.steps = [ref.stepper()]
         self.sats = []
-        for sat in scenario.satellites:
-            dyn = self._new(fmus["SatelliteDynamics"], f"{sat.name}.dynamics", dynamics_parameters(sat, sim.substeps))
+        faults = scenario.faults
+        for i, sat in enumerate(scenario.satellites):
+            act = faults.actuator(i) if faults is not None else None
+            dyn = self._new(fmus["SatelliteDynamics"], f"{sat.name}.dynamics",
+                            dynamics_parameters(sat, sim.substeps, act, sim.h))
             ctl = self._new(fmus["AttitudeController"], f"{sat.name}.controller", controller_parameters(sat))
             self.sats.append((dyn.real_reader(DYN_OUT), ctl.real_writer(CTL_STATE_IN),
                               ctl.real_reader(V3("s")), ctl.real_writer(CTL_COORD_IN),
-                              ctl.real_reader(CTL_OUT), dyn.real_writer(V3("torque_B"))))
+                              ctl.real_reader(CTL_OUT), dyn.real_writer(V3("torque_B")),
+                              dyn.real_reader(V3("torque_applied_B")) if act is not None else None))
             self.steps += [dyn.stepper(), ctl.stepper()]
         for inst in self.instances:
             inst.exit_initialization()
@@ -88,12 +100,16 @@ class FmuPlant:
         return s
 
     def actuate(self, coordination):
-        """Per-receiver [K, S1, S2, S3, Phi] into the controllers, their torque into the plants."""
+        """Per-receiver [K, S1, S2, S3, Phi] into the controllers, their torque into the plants.
+
+        With an actuator fault, out[i][3:6] is the torque the dynamics applies, not the command."""
         out = self.out = []
-        for (_, _, _, write_coord, read_out, write_u), c in zip(self.sats, coordination):
+        for (_, _, _, write_coord, read_out, write_u, read_applied), c in zip(self.sats, coordination):
             write_coord(c)
             o = read_out()
             write_u(o[3:6])
+            if read_applied is not None:
+                o[3:6] = read_applied()
             out.append(o)
 
     def advance(self, t, h):

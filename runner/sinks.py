@@ -17,11 +17,13 @@ class McapSink:
             return
         states = []
         for x, o, si in zip(plant.x, plant.out, s):
-            # o = torque_cmd(3) torque(3) sigma_BR(3) omega_BR_B(3) theta
+            # o = torque_cmd(3) torque applied(3) sigma_BR(3) omega_BR_B(3) theta
             states.append((x[0:3], x[3:6], o[6:9], o[9:12], o[12], o[0:3], o[3:6], si))
         ref = plant.ref
         delay, weight, active, clamped = network.link_state(k)
-        links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist()))
+        lost, held = network.link_faults(k)
+        links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist(),
+                         lost.tolist(), held.tolist()))
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]),
                             pair_angles_deg([x[0:3] for x in plant.x]), links)
 

@@ -32,6 +32,10 @@ Semantics (the Readings of EQUATIONS.md §5 and §6):
   the same numbers (summation in link order per receiver): plain Python
   floats (faster for few links) and vectorized numpy (faster for many); see
   ``benchmarks/bench_network.py`` for the measured crossover.
+* Faults (drop-outs, packet loss, jitter, silent senders; ``faults=``, see
+  :mod:`swarm_fmu.network_faults`) are folded into the same tables before the
+  run: a held sample is a gather from an earlier step, a dropped one a zero
+  weight, so the per-step loop is the same with or without them.
 """
 from __future__ import annotations
 
@@ -39,6 +43,8 @@ from itertools import chain
 from math import sqrt
 
 import numpy as np
+
+from .network_faults import LinkFaults, fold
 
 #: backend "auto" uses plain Python floats up to this many links, numpy above
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
@@ -68,12 +74,14 @@ class Network:
     delay, k_i, k_j, k_s : float arrays (n_steps + 1, L), the scenario's
         expressions evaluated on the grid; delay (s) not yet clamped.
     backend : "auto", "python" or "numpy" (same results; speed only).
+    faults : :class:`~swarm_fmu.network_faults.LinkFaults` or None.
 
-    Memory per grid step: 41 L + 8 n bytes of tables, plus the history of s
-    (24 n bytes with numpy, ~140 n as Python tuples).
+    Memory per grid step: 41 L + 8 n bytes of tables (11 L more with faults),
+    plus the history of s (24 n bytes with numpy, ~140 n as Python tuples).
     """
 
-    def __init__(self, n_sats, senders, receivers, h, delay, k_i, k_j, k_s, *, backend="auto"):
+    def __init__(self, n_sats, senders, receivers, h, delay, k_i, k_j, k_s, *, backend="auto",
+                 faults: LinkFaults | None = None):
         snd = np.asarray(senders, dtype=np.int64).reshape(-1)
         rcv = np.asarray(receivers, dtype=np.int64).reshape(-1)
         arrs = [np.asarray(a, dtype=float) for a in (delay, k_i, k_j, k_s)]
@@ -101,6 +109,8 @@ class Network:
             problems.append(f"delay, k_i, k_j, k_s differ in shape: {[a.shape for a in arrs]}")
         if backend not in ("auto", "python", "numpy"):
             problems.append(f"backend must be 'auto', 'python' or 'numpy', got {backend!r}")
+        if faults is not None and not problems:
+            problems += faults.problems(L, n)
         if problems:
             raise ValueError("Network: " + "; ".join(problems))
         d, ki, kj, ks = arrs
@@ -113,7 +123,16 @@ class Network:
         # --- everything that depends on t only, on the whole grid ---
         self._clamped = d < 0
         self._delay = np.where(self._clamped, 0.0, d)
+        self._warnings = self._check(kj, ks)       # about the delays as written, before jitter
+        jitter = faults.jitter_table(d.shape[0]) if faults is not None else None
+        if jitter is not None:
+            self._clamped = d + jitter < 0
+            self._delay = np.where(self._clamped, 0.0, d + jitter)
         i0, i1, f = _grid_indices(self._delay, self.h)
+        self._faults, kj_used = None, kj
+        if faults is not None:   # for the log: k_j as written, active, lost, held
+            i0, i1, f, kj_used, lost, held = fold(faults, i0, i1, f, kj, snd, self.h)
+            self._faults = (kj.copy(), (kj != 0) & ~lost, lost, held)
         K = np.zeros((d.shape[0], n))
         np.add.at(K, (slice(None), rcv), ki)  # in link order; off links count too
         self._K = K
@@ -121,12 +140,11 @@ class Network:
         # per (k, link): flat history index of the two samples, [f, k_j, k_s on]
         self._idx = np.stack([i0 * n + snd, i1 * n + snd], axis=2).astype(itype)
         self._idx = self._idx.reshape(d.shape[0], 2 * L)
-        ks_on = np.where(kj != 0, ks, 0.0)
-        self._F = np.stack([f, kj, ks_on], axis=2).reshape(d.shape[0], 3 * L)
+        ks_on = np.where(kj_used != 0, ks, 0.0)
+        self._F = np.stack([f, kj_used, ks_on], axis=2).reshape(d.shape[0], 3 * L)
         self._rcv_list = rcv.tolist()
-        for a in (self._clamped, self._delay, self._K, self._idx, self._F):
+        for a in (self._clamped, self._delay, self._K, self._idx, self._F, *(self._faults or ())):
             a.flags.writeable = False
-        self._warnings = self._check(kj, ks)
 
         # --- history of s, preallocated; k of the next push ---
         self._next = 0
@@ -236,18 +254,33 @@ class Network:
 
     # --------------------------------------------------------------- logging
     def link_state(self, k: int):
-        """For logging at t_k: (delay_s (L,) after clamping, weight (L,) = k_j,
-        active (L,) bool = k_j != 0, clamped (L,) bool), in the given link order."""
-        w = self._F[k, 1::3].copy()
-        return self._delay[k].copy(), w, w != 0, self._clamped[k].copy()
+        """For logging at t_k: (delay_s (L,) in force (jitter added, then clamped), weight (L,)
+        = k_j as written, active (L,) bool = k_j != 0 and this step's sample arrived, clamped
+        (L,) bool), in the given link order."""
+        if self._faults is None:
+            w = self._F[k, 1::3].copy()
+            return self._delay[k].copy(), w, w != 0, self._clamped[k].copy()
+        kj, active, _, _ = self._faults
+        return self._delay[k].copy(), kj[k].copy(), active[k].copy(), self._clamped[k].copy()
+
+    def link_faults(self, k: int):
+        """For logging at t_k: (lost (L,) bool: this step's sample did not arrive (drop-out,
+        packet loss, silent sender); held (L,) bool: the receiver uses the last value it
+        received on the link instead)."""
+        if self._faults is None:
+            z = np.zeros(self.n_links, dtype=bool)
+            return z, z.copy()
+        _, _, lost, held = self._faults
+        return lost[k].copy(), held[k].copy()
 
     @property
     def clamp_count(self) -> np.ndarray:
-        """int array (L,): on how many grid steps each link's delay was clamped at 0."""
+        """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0."""
         return self._clamped.sum(axis=0)
 
     @property
     def warnings(self) -> list[str]:
         """Messages about clamping, dT/dt >= 1 (Theorem 1; np.gradient of the clamped
-        delay on the grid) and k_s on off links; satellites numbered from 1."""
+        delay on the grid) and k_s on off links; satellites numbered from 1. About the
+        delays and weights as given: jitter and other faults are not judged."""
         return list(self._warnings)

@@ -42,7 +42,8 @@ STATE_SCHEMA = _obj(STATE_SCHEMA_NAME, "Attitude state, tracking error and contr
     "omega_BR_B": _vec3("angular velocity error of B relative to R, in B components, rad/s"),
     "theta_err_deg": _num("principal rotation angle of sigma_BR, degrees"),
     "torque_cmd_B": _vec3("commanded control torque before saturation, B components, N m"),
-    "torque_B": _vec3("applied control torque (after saturation), B components, N m"),
+    "torque_B": _vec3("control torque applied by the actuators, B components, N m: the command after"
+                      " saturation, or what a faulty actuator delivers instead (stuck, biased)"),
     "s": _vec3("sliding variable, rad/s"),
 })
 
@@ -52,10 +53,12 @@ REFERENCE_SCHEMA = _obj(REFERENCE_SCHEMA_NAME, "Common reference attitude", {
 })
 
 LINK_SCHEMA = _obj(LINK_SCHEMA_NAME, "One directed communication link <from> -> <to>", {
-    "delay_s": _num("communication delay in force, s (after clamping)"),
-    "weight": _num("coupling weight k_j in force"),
-    "active": {"type": "boolean", "description": "the link is used at this time"},
-    "clamped": {"type": "boolean", "description": "the delay expression was negative and was clamped to 0"},
+    "delay_s": _num("communication delay in force, s (jitter added, then clamped)"),
+    "weight": _num("coupling weight k_j in force (as the scenario gives it; faults do not change it)"),
+    "active": {"type": "boolean", "description": "k_j != 0 and this step's sample arrived: the receiver uses s_j(t - T)"},
+    "clamped": {"type": "boolean", "description": "the delay (with jitter) was negative and was clamped to 0"},
+    "lost": {"type": "boolean", "description": "a fault (drop-out, packet loss, silent sender) stopped this step's sample"},
+    "held": {"type": "boolean", "description": "the receiver uses the last value it received on the link instead"},
 })
 
 

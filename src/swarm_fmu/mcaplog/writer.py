@@ -179,7 +179,7 @@ class McapRecorder:
         parts.append('{"theta_ij_deg":{' + ",".join(_jstr(p) + ":%r" for p in self._pair_names) + "}}")
         for a, b in self._links:
             cids.append(w.register_channel(f"/link/{a}/{b}", msg, sid_link))
-            parts.append('{"delay_s":%r,"weight":%r,"active":%s,"clamped":%s}')
+            parts.append('{"delay_s":%r,"weight":%r,"active":%s,"clamped":%s,"lost":%s,"held":%s}')
         tf_cid = w.register_channel("/tf", msg, sid_tf)
         xyz = layout(self._n, self._spacing)
         for name, pos in zip(self._satellites, xyz):
@@ -235,7 +235,8 @@ class McapRecorder:
             each vector 3 floats.
         :param reference: (sigma_RN, omega_RN_R [rad/s]).
         :param pairs: theta_ij_deg [deg] per pair, aligned with ``pair_names``.
-        :param links: per link (aligned with ``links``): (delay_s [s], weight, active, clamped).
+        :param links: per link (aligned with ``links``): (delay_s [s], weight, active, clamped)
+            or (delay_s, weight, active, clamped, lost, held); lost and held default to false.
         """
         if self._closed:
             raise RuntimeError("McapRecorder is closed")
@@ -267,8 +268,11 @@ class McapRecorder:
         f = list(map(float, f))  # ints, numpy scalars -> float: exact, repr-able
 
         lk = []
-        for d, w, active, clamped in links:
-            lk += (float(d), float(w), "true" if active else "false", "true" if clamped else "false")
+        for link in links:
+            d, w, active, clamped, *faults = link
+            lost, held = faults if faults else (False, False)
+            lk += (float(d), float(w), "true" if active else "false", "true" if clamped else "false",
+                   "true" if lost else "false", "true" if held else "false")
 
         sec, nsec = divmod(t, _NS)
         tfa = []
@@ -278,7 +282,7 @@ class McapRecorder:
             tfa += mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2])
 
         args = f + lk + tfa
-        total = sum(f) + sum(tfa) + sum(lk[0::4]) + sum(lk[1::4])
+        total = sum(f) + sum(tfa) + sum(lk[0::6]) + sum(lk[1::6])
         if total - total != 0.0:  # some value is nan/inf (or the sum overflowed): nulls
             args = [_NULL if type(x) is float and x - x != 0.0 else x for x in args]
         data = (self._template % tuple(args)).encode()
