@@ -77,7 +77,7 @@ def main(limits):
             runs = {"our master over the archive, dependency order": master(archive, "ordered", n),
                     "swarm-run, network one step late (link lag only)": swarm_run(sc, lag=True),
                     "our Jacobi emulation": master(archive, "jacobi", n),
-                    "our Jacobi emulation, consistent t = 0": master(archive, "jacobi-consistent-start", n)}
+                    "our Jacobi emulation, no initial exchange": master(archive, "jacobi-zero-start", n)}
             for name, module in (("libcosim", "libcosimpy"), ("ecos", "ecospy")):
                 if importlib.util.find_spec(module):
                     runs[f"{name} (from_ssp_file)" if name == "libcosim" else "Ecos (ssp_path)"] = tool(name, archive, n, tmp)

@@ -78,6 +78,9 @@ class SatelliteDynamics(SwarmSlave):
         self.biased = any(self.vec(self.vr_bias))
         self._publish()
 
+    def preview(self):
+        self.initialize()
+
     def _publish(self):
         self.put(self.vr_sigma, self.sigma)
         self.put(self.vr_omega, self.omega)

@@ -162,7 +162,10 @@ def run_fmpy_jacobi(scenario, fmu_dir):
     read_ref, read_dyn = ref.real_reader(REF_OUT), dyn.real_reader(DYN_OUT)
     write_ctl, read_u, write_u = ctl.real_writer(CTL_STATE_IN), ctl.real_reader(TORQUE), dyn.real_writer(TORQUE)
     steps = [i.stepper() for i in (ref, dyn, ctl)]
-    held = [0.0, 0.0, 0.0]                  # the controller's start value, read in Initialization Mode
+    # In Initialization Mode the FMUs' outputs follow the values set so far, so the tools'
+    # initial exchange hands the dynamics u(x_0): the first step is consistent, the rest lag.
+    write_ctl(read_dyn() + read_ref())
+    held = read_u()
     t, x = [], []
     for k in range(sim.n_steps):
         write_ctl(read_dyn() + read_ref())

@@ -78,7 +78,7 @@ def test_ordered_master_over_the_archive_is_bit_identical_to_swarm_run(ordered, 
 
 def test_the_jacobi_lag_moves_the_transient_not_the_converged_tracking(jacobi, swarm_run):
     # the numbers of docs/ssp-export.md, as orders of magnitude (a regression guard)
-    assert 5.0 < attitude_gap_deg(jacobi, swarm_run, TRANSIENT) < 90.0
+    assert 0.5 < attitude_gap_deg(jacobi, swarm_run, TRANSIENT) < 10.0
     assert 1e-3 < attitude_gap_deg(jacobi, swarm_run, CONVERGED) < CONVERGED_DEG
     assert 1e-3 < rate_gap(jacobi, swarm_run, CONVERGED) < CONVERGED_RATE
     assert max(tracking_error_deg(swarm_run)) <= TRACKING_DEG

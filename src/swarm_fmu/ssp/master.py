@@ -5,14 +5,15 @@
   a direct-feedthrough output is read only after the inputs it depends on were set at t_k; then
   every FMU steps. For this project's archives that is swarm-run's sampled-data loop.
 ``jacobi``: the coupling of fixed-step masters such as libcosim's and Ecos's: outputs are read
-  only after the step (and after exitInitializationMode); every FMU steps with inputs taken from
-  the outputs read at the end of the previous step. Every direct-feedthrough path (controller:
-  state -> torque; controller.s -> network -> controller) gains one step of lag. Our FMUs
-  publish their outputs at exitInitializationMode, so the tools' initialization iterations see
-  only start values: the first step runs with the torque and the network's sample s(t_0)
-  computed from zero states. (Iterating in initialization mode is therefore not emulated.)
-``jacobi-consistent-start``: ``jacobi``, but t_0 is evaluated in dependency order first: what a
-  Jacobi master would give if the FMUs computed their outputs during initialization mode.
+  only after the step; every FMU steps with inputs taken from the outputs read at the end of the
+  previous step. Every direct-feedthrough path (controller: state -> torque; controller.s ->
+  network -> controller) gains one step of lag. Our FMUs compute their outputs from the values
+  set so far already in Initialization Mode, so the tools' initial exchange gives consistent
+  values at t_0: emulated by one exchange in dependency order in Initialization Mode (this
+  matches libcosim 0.0.6 and Ecos 0.7.2 to 1e-14).
+``jacobi-zero-start``: ``jacobi`` without that first exchange (the first step runs with the
+  outputs published at exitInitializationMode, before any input was connected): what a master
+  that does no initial exchange sees.
 
 Recorded: the named outputs at t_0 .. t_n, as the master sees them at t_k (before the step).
 """
@@ -31,7 +32,7 @@ from swarm_fmu_runner.fmi import Fmu, Instance
 
 from .read import read_ssp
 
-COUPLINGS = ("ordered", "jacobi", "jacobi-consistent-start")
+COUPLINGS = ("ordered", "jacobi", "jacobi-zero-start")
 
 
 def _levels(wiring, fmus):
@@ -79,9 +80,11 @@ class SspMaster:
             inst.setup(0.0, self.wiring.t_end)
             inst.set_parameters(dict(comp.parameters))
         self._plan()
+        self.vals = [0.0] * len(self.slots)
+        if coupling == "jacobi":                     # the tools' initial exchange, in Initialization Mode
+            self._exchange(("get", "set"))
         for inst in self.instances.values():
             inst.exit_initialization()
-        self.vals = [0.0] * len(self.slots)
 
     def _plan(self):
         """Per level, per element: one reader of outputs, one writer of inputs (value slots)."""
@@ -123,8 +126,6 @@ class SspMaster:
         h = self.wiring.h
         readers = [self.instances[el].real_reader([var]) for el, var in record]
         ordered, rows = self.coupling == "ordered", []
-        if self.coupling == "jacobi-consistent-start":
-            self._exchange(("get", "set"))
         if not ordered:
             self._exchange(("get",))                 # outputs after exitInitializationMode
         for k in range(n_steps + 1):
