@@ -30,3 +30,9 @@ bench: install
 
 clean:
 	rm -rf $(VENV) fmus/build out
+
+# The paper reproduced: every case and sweep into out/reproduce/ (2 processes), every figure
+# into docs/figures/, the numbers into docs/reproduction-tables.md (see docs/reproduction.md).
+.PHONY: reproduce
+reproduce: install
+	$(BIN)/python -m swarm_fmu.reproduce
