@@ -102,11 +102,10 @@ class AttitudeController(SwarmSlave):
     # lazy direct feedthrough -------------------------------------------------------------
     def set_real(self, vrs, values):
         r = self.r
-        coord = self.vr_coord
         for vr, v in zip(vrs, values):
             r[vr] = v
-            if vr < coord:
-                self.tracking = None
+        if min(vrs) < self.vr_coord:     # the own state or the reference changed: stage 1 again
+            self.tracking = None
         self.fresh = False
 
     def get_real(self, vrs):
