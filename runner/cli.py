@@ -66,6 +66,8 @@ def _parser():
     ap.add_argument("--workers", type=int, default=None,
                     help="sweeps: number of local Dask worker processes (default: the number of cores)")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="sweeps: use this existing Dask scheduler instead")
+    ap.add_argument("--run-index", type=int, action="append", metavar="K",
+                    help="sweeps: make only run K (repeatable); its row goes to summary-only.csv")
     return ap
 
 

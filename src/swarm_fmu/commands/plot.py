@@ -11,7 +11,7 @@ import sys
 
 def register(sub):
     p = sub.add_parser("plot", help="plot runs (MCAP) like the paper's figures, or Remark 7's Figs. 1-2")
-    p.add_argument("runs", nargs="*", metavar="RUN.mcap", help="runs to overlay")
+    p.add_argument("runs", nargs="*", metavar="RUN.mcap", help="runs to overlay (a sweep's summary.csv: the settling-time histogram)")
     p.add_argument("-o", "--out", required=True, help="output folder for the PNG files")
     p.add_argument("--prefix", default="", help="prefix of every file name written")
     p.add_argument("--tol", type=float, nargs="+", default=[1.0, 0.1, 0.01], metavar="DEG",
@@ -48,6 +48,13 @@ def run(args) -> int:
         return 2
     out = Path(args.out)
     written = []
+    tables = [r for r in args.runs if Path(r).suffix in (".csv", ".parquet")]   # sweep summaries
+    args.runs = [r for r in args.runs if r not in tables]
+    if tables:
+        from swarm_fmu import sweep_plots
+        for t in tables:
+            name = f"{args.prefix}settling-times.png" if len(tables) == 1 else f"{args.prefix}{Path(t).parent.name}-settling-times.png"
+            written.append(sweep_plots.settling_histogram(t, out / name, title=args.title or ""))
     if args.runs:
         runs = plots.load_runs(args.runs)
         pre = args.prefix

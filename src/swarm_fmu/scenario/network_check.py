@@ -16,13 +16,15 @@ import numpy as np
 
 from .expressions import ExpressionError, compile_definitions, compile_expression
 from .fields import Checker, Field, describe, lookup
+from .generate import random_pairs
 from .model import Link, Network, Simulation
 from .yaml_lines import BAD
 
 NET_KEYS = ("definitions", "link_defaults", "links", "topology")
 EXPR_KEYS = ("delay", "k_i", "k_j", "k_s")
 LINK_KEYS = ("from", "to", *EXPR_KEYS)
-TOPOLOGIES = ("ring", "star", "complete")
+TOPOLOGIES = ("ring", "star", "complete", "random")
+RANDOM_KEYS = ("p", "degree", "seed")
 BUILTIN_DEFAULTS = {"delay": "0", "k_s": "0"}
 MAX_LINKS = 10_000
 MAX_GRID = 1_000_001  #: grid checks sample at most this many points
@@ -73,11 +75,14 @@ def _pairs(ck: Checker, net: Field, names: list) -> list[tuple[int, int, Field]]
         if has_links:
             ck.add(topo_f, "give either `links` or `topology`, not both")
             return []
-        if not ck.mapping(topo_f, ("kind",), required=("kind",)) or topo_f.child("kind") is None:
+        if not ck.mapping(topo_f, ("kind", *RANDOM_KEYS), required=("kind",)) or topo_f.child("kind") is None:
             return []
         kind = ck.string(topo_f.child("kind"))
         if kind is not None and kind not in TOPOLOGIES:
             ck.add(topo_f.child("kind"), f"unknown topology {kind!r}", expected=" | ".join(TOPOLOGIES))
+        for key in RANDOM_KEYS if kind != "random" else ():
+            if topo_f.child(key) is not None:
+                ck.add(topo_f.child(key), f"`{key}` is only for kind: random")
         n = len(names or ())
         if kind == "ring":
             pairs = [(k, (k + 1) % n) for k in range(n)] if n > 1 else []
@@ -86,6 +91,8 @@ def _pairs(ck: Checker, net: Field, names: list) -> list[tuple[int, int, Field]]
             pairs = [p for k in range(1, n) for p in ((0, k), (k, 0))]
         elif kind == "complete":
             pairs = [(j, i) for i in range(n) for j in range(n) if i != j]
+        elif kind == "random" and names is not None:
+            pairs = random_pairs(ck, topo_f, n) or []   # warns if not strongly connected
         else:
             return []
         return [(j, i, topo_f) for j, i in pairs]

@@ -14,6 +14,7 @@ from .fields import Checker, Field, lookup
 from .model import MANIFOLDS, Controller, Output, Reference, Satellite, Scenario, Simulation
 from .network_check import build_network
 from .faults import build_faults
+from .generate import generate_satellites
 from .sweep import build_sweep
 from .yaml_lines import BAD, PosDict
 
@@ -228,6 +229,8 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
     if root.child("controller") is not None:
         ck.mapping(root.child("controller"), CTRL_KEYS)
     sats_f = root.child("satellites")
+    if sats_f is not None and isinstance(sats_f.value, PosDict):   # satellites: {generate: ...}
+        sats_f = generate_satellites(ck, sats_f, SAT_KEYS)
     sats: list = []
     names: dict = {}
     if sats_f is not None and sats_f.value is not BAD:

@@ -1,0 +1,58 @@
+"""A small sweep on 2 local Dask workers gives the same summary.csv as the same runs made serially."""
+import pandas as pd
+import pytest
+
+from swarm_fmu import read_mcap
+from swarm_fmu.mcaplog.reader import read_metadata
+
+SWEEP = """\
+runs: 2
+seed: 11
+grid: {controller.a: [0.6, 1.2]}
+disperse:
+  - inertia: {dJ_scale: [0.7, 1.3]}
+  - disturbance: {scale: [0.5, 1.5], per: component}
+  - attitude: uniform
+"""
+
+
+@pytest.mark.slow
+def test_two_dask_workers_match_serial(sweep_file, fmu_dir, tmp_path, swarm_run, table):
+    path = sweep_file(SWEEP, t_end=0.5)
+    serial, dask = tmp_path / "serial", tmp_path / "dask"
+    assert swarm_run(path, "--workers", 0, "-o", serial, "--fmu-dir", fmu_dir, "-q") == 0
+    assert swarm_run(path, "--workers", 2, "-o", dask, "--fmu-dir", fmu_dir, "-q") == 0
+    a, b = table(serial / "summary.csv"), table(dask / "summary.csv")
+    assert len(a) == 4 and list(a["index"]) == [0, 1, 2, 3] and (a["status"] == "ok").all()
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    assert list(a["controller.a"]) == [0.6, 0.6, 1.2, 1.2]                    # grid-major order
+    workers = set(pd.read_csv(dask / "summary.csv")["worker"])
+    assert len(workers) == 2                                                    # both workers ran
+    # one MCAP per run, with the run's identity in its metadata; same trajectories
+    for k in range(4):
+        name = f"run-{k:04d}.mcap"
+        meta = read_metadata(dask / name)["swarm_fmu"]
+        assert meta["sweep_index"] == str(k) and meta["sweep_seed"] == str(a["seed"][k])
+        fa, fb = read_mcap(serial / name), read_mcap(dask / name)
+        pd.testing.assert_frame_equal(fa["/sat/sat3/state"], fb["/sat/sat3/state"], check_exact=True)
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:                                      # summary.parquet is optional
+        assert not (dask / "summary.parquet").exists()
+    else:
+        pq = pd.read_parquet(dask / "summary.parquet").drop(columns=["wall_s", "worker"])
+        assert list(pq.columns) == list(b.columns) and pq["seed"].tolist() == b["seed"].tolist()
+    assert (dask / "settling-times.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_an_existing_scheduler(sweep_file, fmu_dir, tmp_path, swarm_run, table):
+    from dask.distributed import LocalCluster
+    path = sweep_file("runs: 3\nseed: 2\ndisperse:\n  - attitude: uniform\n", t_end=0.3)
+    assert swarm_run(path, "--workers", 0, "-o", tmp_path / "serial", "--fmu-dir", fmu_dir, "-q") == 0
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert swarm_run(path, "--scheduler", cluster.scheduler_address, "-o", tmp_path / "remote",
+                         "--fmu-dir", fmu_dir, "-q") == 0
+        assert len(cluster.scheduler.workers) == 1                   # the cluster is left running
+    pd.testing.assert_frame_equal(table(tmp_path / "serial" / "summary.csv"),
+                                  table(tmp_path / "remote" / "summary.csv"), check_exact=True)
