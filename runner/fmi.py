@@ -53,6 +53,7 @@ class Instance:
         self.fmu, self.name = fmu, name
         self.log: list[str] = []
         self.fatal = False
+        self.errored = False           # fmi2Error or worse: only freeInstance is allowed (FMI 2.0)
         self.time = None
         md = fmu.md
         self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.unzipdir),
@@ -76,6 +77,7 @@ class Instance:
     def _check(self, function: str, status: int):
         if status > 1:
             self.fatal = self.fatal or status == FATAL
+            self.errored = self.errored or status >= 3
             raise FmuError(self.name, function, status, self.time, self.log)
 
     def _call(self, function: str, *args):
@@ -110,13 +112,14 @@ class Instance:
         self._call("exitInitializationMode")
 
     def terminate_and_free(self):
-        """Terminate and free, unless the instance went fatal (then it is left alone)."""
+        """Terminate and free; after fmi2Error only free; after fmi2Fatal leave it alone."""
         if self.fatal or self._c is None:
             return
-        try:
-            self._slave.terminate()
-        except Exception:
-            pass
+        if not self.errored:
+            try:
+                self._slave.terminate()
+            except Exception:
+                pass
         self._slave.freeInstance()
         self._c = None
 
@@ -158,7 +161,14 @@ class Instance:
             if st:
                 me.time = t
                 check("fmi2DoStep", st)
+            me.time = t + h            # so a later get/set error names the right time
         return step
+
+    def reset(self):
+        """fmi2Reset: back to the state after instantiation (parameters must be set again)."""
+        self._call("reset")
+        self.log.clear()
+        self.time = None
 
     def get_state(self):
         return self._slave.getFMUstate()

@@ -49,9 +49,7 @@ class PlantPool:
         inst = self.free.pop((model, name), None)
         if inst is not None:
             try:
-                inst._slave.reset()
-                inst.log.clear()
-                inst.time = None
+                inst.reset()
                 self.reused += 1
                 return inst
             except Exception:            # a reset that fails: leave it alone, make a new one

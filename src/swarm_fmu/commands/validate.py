@@ -19,7 +19,10 @@ def run(args) -> int:
         return 2
     bad = 0
     for p in fmus:
-        problems = validate_fmu(str(p))
+        try:
+            problems = validate_fmu(str(p))
+        except Exception as e:         # not a zip, no modelDescription.xml, ...
+            problems = [f"cannot read {p.name} as an FMU: {e}"]
         print(f"{p}: {'no problems found' if not problems else f'{len(problems)} problem(s)'}")
         for prob in problems:
             print(f"  {prob}")
