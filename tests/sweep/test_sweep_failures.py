@@ -52,6 +52,12 @@ def test_failed_and_invalid_runs_are_rows(sweep_file, fmu_dir, tmp_path, swarm_r
             assert len(read_mcap(out / r["mcap"])["/sat/sat1/state"]) == 21
 
 
+def _default_sigint():
+    """As in a terminal: a shell that started us in the background (CI) ignores SIGINT, and an
+    ignored SIGINT stays ignored in the child, as Python itself does."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _wait_for(path, timeout=60):
     t0 = time.time()
     while not path.exists():
@@ -68,7 +74,8 @@ def test_ctrl_c_keeps_every_finished_run_and_their_table(sweep_file, fmu_dir, tm
     path = sweep_file("runs: 40\nseed: 1\ndisperse:\n  - attitude: uniform\n", t_end=2)
     p = subprocess.Popen([sys.executable, "-m", "swarm_fmu_runner.cli", str(path), "--workers", str(workers),
                           "-o", str(out), "--fmu-dir", str(fmu_dir), "-q"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_default_sigint)
     try:
         _wait_for(out / "run-0002.mcap")
         if sig == signal.SIGINT:
