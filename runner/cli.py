@@ -98,17 +98,10 @@ def print_summary(rows, tolerances, wall, sim_time, out):
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    from swarm_fmu.scenario.loader import load_scenario, ScenarioError
-    try:
-        scenario = load_scenario(args.scenario, overrides=args.overrides)
-    except ScenarioError as e:
-        for p in e.problems:
-            print(p, file=sys.stderr)
-        print(f"swarm-run: {len(e.problems)} problem(s) in the scenario; nothing was run or written.",
-              file=sys.stderr)
+    from swarm_fmu.scenario.loader import load_or_report
+    scenario = load_or_report(args.scenario, args.overrides, "swarm-run")
+    if scenario is None:
         return EXIT_USAGE
-    for w in scenario.warnings:
-        print(f"warning: {w}", file=sys.stderr)
     if scenario.sweep is not None:           # many runs: one MCAP each plus summary.csv
         from .sweep import run_sweep
         return run_sweep(scenario, args)

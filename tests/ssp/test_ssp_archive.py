@@ -187,5 +187,5 @@ def test_cli_writes_the_archive(fmu_dir, tmp_path, capsys):
 def test_cli_refuses_a_bad_scenario_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "bad.ssp"
     assert swarm_fmu(["export-ssp", str(PAPER), "-o", str(out), "--set", "simulation.h=-1"]) == 2
-    assert "nothing written" in capsys.readouterr().err
+    assert "nothing was run or written" in capsys.readouterr().err
     assert not out.exists()

@@ -16,18 +16,11 @@ def register(sub):
 
 
 def run(args) -> int:
-    from swarm_fmu.scenario.loader import ScenarioError, load_scenario
+    from swarm_fmu.scenario.loader import load_or_report
     from swarm_fmu.ssp.archive import ExportError, export_ssp
-    try:
-        scenario = load_scenario(args.scenario, overrides=args.overrides)
-    except ScenarioError as e:
-        for p in e.problems:
-            print(p, file=sys.stderr)
-        print(f"swarm-fmu export-ssp: {len(e.problems)} problem(s) in the scenario; nothing written.",
-              file=sys.stderr)
+    scenario = load_or_report(args.scenario, args.overrides, "swarm-fmu export-ssp")
+    if scenario is None:
         return 2
-    for w in scenario.warnings:
-        print(f"warning: {w}", file=sys.stderr)
     try:
         res = export_ssp(scenario, args.output or f"{scenario.name}.ssp", fmu_dir=args.fmu_dir)
     except ExportError as e:

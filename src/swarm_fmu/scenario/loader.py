@@ -126,3 +126,20 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
     except Exception as exc:  # noqa: BLE001 - a bug must still surface as a located problem
         raise ScenarioError([Problem(str(path), 1, 1, "", "internal error while loading the scenario:"
                                      f" {type(exc).__name__}: {exc}")]) from exc
+
+
+def load_or_report(path, overrides: Iterable[str], prog: str, stream=None) -> Scenario | None:
+    """For command-line tools: the scenario, with its warnings printed; or None after printing
+    every problem (one per line) and a closing line saying nothing was done."""
+    import sys
+    stream = stream or sys.stderr
+    try:
+        scenario = load_scenario(path, overrides)
+    except ScenarioError as e:
+        for p in e.problems:
+            print(p, file=stream)
+        print(f"{prog}: {len(e.problems)} problem(s) in the scenario; nothing was run or written.", file=stream)
+        return None
+    for w in scenario.warnings:
+        print(f"warning: {w}", file=stream)
+    return scenario
