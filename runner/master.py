@@ -14,15 +14,16 @@ The plant is the FMU engine or the direct engine; the network and sinks are coll
 from dataclasses import dataclass
 
 
-@dataclass
+@dataclass(frozen=True)
 class Progress:
     """Called with the number of steps done; `every` steps between calls."""
     callback: object = None
     every: int = 100
 
 
-def run(scenario, plant, network, sinks, progress: Progress = Progress()):
+def run(scenario, plant, network, sinks, progress: Progress | None = None):
     """Step the swarm from t = 0 to t_end; returns the last step index reached."""
+    progress = progress or Progress()
     sim = scenario.simulation
     n, h = sim.n_steps, sim.h
     push, coordination = network.push, network.coordination_rows
