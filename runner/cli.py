@@ -8,6 +8,7 @@ only ever replaced by a successful run.
 """
 import argparse
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -126,7 +127,11 @@ def _execute(scenario, out: Path, engine, fmu_dir, quiet, stop) -> int:
     sim = scenario.simulation
     t0 = time.perf_counter()
     network = make_network(scenario)     # its warnings repeat the loader's, which carry file:line
-    plant = make_plant(scenario, engine, fmu_dir)
+    try:
+        plant = make_plant(scenario, engine, fmu_dir)
+    except (FmuError, OSError, subprocess.CalledProcessError) as e:   # before any output exists
+        print(f"swarm-run: could not set up the {engine} engine: {e}", file=sys.stderr)
+        return EXIT_FAILED
     names = [s.name for s in scenario.satellites]
     meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
             "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
