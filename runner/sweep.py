@@ -21,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+from .cli import Interrupted
 from .sweep_plan import Planner, PlanError
 from .sweep_summary import Summary
 
@@ -108,10 +109,16 @@ def run_sweep(scenario, args) -> int:
             info = run_on_dask(tasks, done, address=args.scheduler, workers=workers)
             if not args.quiet:
                 print(f"dask: {info}", file=sys.stderr)
-        else:
+        else:                  # in this process: signals only set a flag, seen at step boundaries
+            from .cli import StopOnSignal
             from .sweep_worker import run_one
-            for task in tasks:
-                run_one(task, deliver=lambda row, k=task["index"]: done({**row, "index": k}))
+            with StopOnSignal() as stop:
+                for task in tasks:
+                    if stop.signum is not None:
+                        raise Interrupted(stop.signum)
+                    run_one(task, deliver=lambda row, k=task["index"]: done({**row, "index": k}), stop=stop)
+    except Interrupted as e:
+        code = 130 if e.signum == signal.SIGINT else 143
     except KeyboardInterrupt:
         code = 130
     except _Terminated:

@@ -28,6 +28,7 @@ import numpy as np
 
 from swarm_fmu.analysis import relative_angle_deg
 
+from .cli import Interrupted
 from .fmi import Fmu, Instance
 from .plant_fmu import FmuPlant
 
@@ -194,7 +195,7 @@ def _one_line(text: str) -> str:
     return " | ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def run_one(task: dict, deliver=None) -> dict:
+def run_one(task: dict, deliver=None, stop=None) -> dict:
     """Load, run, log and measure one run of a sweep; returns its summary.csv row, after
     passing it to ``deliver(row)`` (if given) with Ctrl-C deferred from closing the log on.
 
@@ -256,7 +257,11 @@ def run_one(task: dict, deliver=None) -> dict:
         raise
     status, message = "ok", ""
     try:
-        run(sc, plant, network, [McapSink(rec, sim.log_every, sim.n_steps), summary])
+        run(sc, plant, network, [McapSink(rec, sim.log_every, sim.n_steps), summary] + ([stop] if stop else []))
+    except Interrupted:             # `stop` (the CLI's StopOnSignal) saw a signal: at a step boundary
+        rec.close("interrupted", message="interrupted")
+        plant.close()
+        raise
     except FmuError as exc:
         status, message = "failed", str(exc)
         if SIGNALS_SEEN:            # the interrupt hit inside an FMU: stop, as interrupted
