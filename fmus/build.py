@@ -42,18 +42,27 @@ def fmu_paths(outdir) -> dict[str, Path]:
     return {name: Path(outdir) / f"{name}.fmu" for name in SCRIPTS}
 
 
+def stage_package(tmp, modules=()) -> Path:
+    """A minimal `swarm_fmu` package in the folder tmp, to bundle into an FMU: its version, a
+    copy of `core/`, and the extra top-level modules given (paths)."""
+    import swarm_fmu
+    pkg = Path(tmp) / "swarm_fmu"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(f'"""swarm-fmu, the parts bundled into an FMU."""\n'
+                                     f'__version__ = "{swarm_fmu.__version__}"\n')
+    shutil.copytree(_core_dir(), pkg / "core", ignore=shutil.ignore_patterns("__pycache__"))
+    for module in modules:
+        shutil.copy2(module, pkg / Path(module).name)
+    return pkg
+
+
 def build_all(outdir=DEFAULT_DIR) -> dict[str, Path]:
     """Build every FMU into outdir (in this process) and record the source hash."""
     from pythonfmu import FmuBuilder
-    import swarm_fmu
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_stage_") as tmp:
-        pkg = Path(tmp) / "swarm_fmu"
-        pkg.mkdir()
-        (pkg / "__init__.py").write_text(f'"""swarm-fmu core, bundled into an FMU."""\n'
-                                         f'__version__ = "{swarm_fmu.__version__}"\n')
-        shutil.copytree(_core_dir(), pkg / "core", ignore=shutil.ignore_patterns("__pycache__"))
+        pkg = stage_package(tmp)
         for name, script in SCRIPTS.items():
             FmuBuilder.build_FMU(HERE / script, dest=outdir / f"{name}.fmu", project_files=[BASE, pkg],
                                  canGetAndSetFMUstate=True, canSerializeFMUstate=True)

@@ -13,7 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .build import BASE, HERE, _core_dir
+from .build import BASE, HERE, stage_package
 
 SCRIPT = HERE / "swarm_fmu_network.py"
 TABLES = "swarm_network_tables.npz"    # the name the FMU script loads
@@ -30,17 +30,10 @@ def network_modules() -> list[Path]:
 def build_network_fmu(tables, dest) -> Path:
     """Build SwarmNetwork.fmu at `dest` (a .fmu path) around the tables file, in this process."""
     from pythonfmu import FmuBuilder
-    import swarm_fmu
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_net_stage_") as tmp:
-        pkg = Path(tmp) / "swarm_fmu"
-        pkg.mkdir()
-        (pkg / "__init__.py").write_text(f'"""swarm-fmu core and network block, bundled into an FMU."""\n'
-                                         f'__version__ = "{swarm_fmu.__version__}"\n')
-        shutil.copytree(_core_dir(), pkg / "core", ignore=shutil.ignore_patterns("__pycache__"))
-        for module in network_modules():
-            shutil.copy2(module, pkg / module.name)
+        pkg = stage_package(tmp, network_modules())
         staged = Path(tmp) / TABLES
         shutil.copy2(tables, staged)
         FmuBuilder.build_FMU(SCRIPT, dest=dest, project_files=[BASE, pkg, staged],

@@ -22,12 +22,9 @@ V3 = lambda name: [f"{name}[{k}]" for k in (1, 2, 3)]
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """The project's FMUs, built as `swarm-fmu build` builds them, unmodified."""
-    from swarm_fmu_fmus.build import ensure_built
-    out = tmp_path_factory.mktemp("interop_fmus")
-    ensure_built(out)
-    return out
+def fmu_dir(built_fmus):
+    """The FMUs built once per session (tests/conftest.py)."""
+    return built_fmus
 
 
 def swarm_run(args, cwd=None):

@@ -7,12 +7,9 @@ PAPER = ROOT / "scenarios" / "paper.yaml"
 
 
 @pytest.fixture(scope="session")
-def fmu_build_dir(tmp_path_factory):
-    """FMUs built once for the runner tests (in a subprocess, cached by source hash)."""
-    from swarm_fmu_fmus.build import ensure_built
-    out = tmp_path_factory.mktemp("runner_fmus")
-    ensure_built(out)
-    return out
+def fmu_build_dir(built_fmus):
+    """The FMUs built once per session (tests/conftest.py)."""
+    return built_fmus
 
 
 @pytest.fixture(scope="session")

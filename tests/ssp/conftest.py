@@ -11,12 +11,9 @@ PAPER20 = ["simulation.t_end=20", "controller.u_max=null"]
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """The three core FMUs, built once for these tests (in a subprocess, cached by source hash)."""
-    from swarm_fmu_fmus.build import ensure_built
-    out = tmp_path_factory.mktemp("ssp_fmus")
-    ensure_built(out)
-    return out
+def fmu_dir(built_fmus):
+    """The FMUs built once per session (tests/conftest.py)."""
+    return built_fmus
 
 
 @pytest.fixture(scope="session")

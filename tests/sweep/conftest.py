@@ -9,11 +9,9 @@ SCENARIOS = ROOT / "scenarios"
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    from swarm_fmu_fmus.build import ensure_built
-    out = tmp_path_factory.mktemp("sweep_fmus")
-    ensure_built(out)
-    return out
+def fmu_dir(built_fmus):
+    """The FMUs built once per session (tests/conftest.py)."""
+    return built_fmus
 
 
 @pytest.fixture

@@ -1,0 +1,12 @@
+"""Fixtures shared by every test folder."""
+import pytest
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory):
+    """The project's three FMUs, built once per test session into a temporary folder (in a
+    subprocess, as swarm-run builds them); the folder."""
+    from swarm_fmu_fmus.build import ensure_built
+    out = tmp_path_factory.mktemp("fmus_built")
+    ensure_built(out)
+    return out
