@@ -29,7 +29,7 @@ bench: install
 	$(BIN)/python benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) fmus/build out
+	rm -rf $(VENV) out
 
 # The paper reproduced: every case and sweep into out/reproduce/ (2 processes), every figure
 # into docs/figures/, the numbers into docs/reproduction-tables.md (see docs/reproduction.md).

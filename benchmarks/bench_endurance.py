@@ -28,11 +28,11 @@ def pool_counters():
 
 def tasks(n, out, pool):
     from swarm_fmu.scenario import load_scenario
-    from swarm_fmu_fmus.build import ensure_built, DEFAULT_DIR
+    from swarm_fmu_fmus.build import ensure_built
     from swarm_fmu_runner.sweep import plan_sweep, tasks_for
     sc = load_scenario(MC, [f"sweep.runs={n}", "simulation.t_end=0.1", "simulation.log_every=1"])
     planner, plans = plan_sweep(sc)
-    ts = tasks_for(sc, planner, plans, Path(out), "fmu", ensure_built(DEFAULT_DIR))
+    ts = tasks_for(sc, planner, plans, Path(out), "fmu", ensure_built())
     for t in ts:
         t["pool"] = pool
     return ts

@@ -42,8 +42,8 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=100.0)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
-    from swarm_fmu_fmus.build import ensure_built, DEFAULT_DIR
-    ensure_built(DEFAULT_DIR)
+    from swarm_fmu_fmus.build import ensure_built
+    ensure_built()
     serial, par, startup, shutdown = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         swarm_run(0, 1, 0.1, Path(tmp) / "warm")                 # warm caches (FMUs, .pyc)

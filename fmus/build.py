@@ -17,8 +17,23 @@ SCRIPTS = {"SatelliteDynamics": "swarm_fmu_dynamics.py",
            "AttitudeReference": "swarm_fmu_reference.py",
            "AttitudeController": "swarm_fmu_controller.py"}
 BASE = HERE / "swarm_fmu_slave.py"
-DEFAULT_DIR = HERE / "build"
 HASH_FILE = "BUILD-HASH"
+CACHE_ENV = "SWARM_FMU_CACHE"   #: overrides the cache folder (default ~/.cache/swarm-fmu)
+
+
+def cache_root() -> Path:
+    """The project's own build cache: $SWARM_FMU_CACHE, else $XDG_CACHE_HOME/swarm-fmu, else
+    ~/.cache/swarm-fmu. Never inside the package or the checkout."""
+    import os
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV]).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "swarm-fmu"
+
+
+def default_dir() -> Path:
+    """Where this build of the FMUs lives in the cache: one folder per source hash."""
+    return cache_root() / "fmus" / source_hash()
 
 
 def _core_dir() -> Path:
@@ -56,10 +71,10 @@ def stage_package(tmp, modules=()) -> Path:
     return pkg
 
 
-def build_all(outdir=DEFAULT_DIR) -> dict[str, Path]:
+def build_all(outdir=None) -> dict[str, Path]:
     """Build every FMU into outdir (in this process) and record the source hash."""
     from pythonfmu import FmuBuilder
-    outdir = Path(outdir)
+    outdir = Path(outdir) if outdir is not None else default_dir()
     outdir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_stage_") as tmp:
         pkg = stage_package(tmp)
@@ -70,18 +85,19 @@ def build_all(outdir=DEFAULT_DIR) -> dict[str, Path]:
     return fmu_paths(outdir)
 
 
-def is_current(outdir=DEFAULT_DIR) -> bool:
-    outdir = Path(outdir)
+def is_current(outdir=None) -> bool:
+    outdir = Path(outdir) if outdir is not None else default_dir()
     marker = outdir / HASH_FILE
     return (marker.exists() and marker.read_text().strip() == source_hash()
             and all(p.exists() for p in fmu_paths(outdir).values()))
 
 
-def ensure_built(outdir=DEFAULT_DIR) -> dict[str, Path]:
+def ensure_built(outdir=None) -> dict[str, Path]:
     """The FMUs in outdir, rebuilt in a subprocess if missing or stale.
 
     A subprocess keeps this process's module cache free of the FMU scripts (an FMU script
     already imported by the host is a known pythonfmu hazard)."""
+    outdir = Path(outdir) if outdir is not None else default_dir()
     if not is_current(outdir):
         subprocess.run([sys.executable, "-m", "swarm_fmu_fmus.build", "-o", str(outdir)], check=True,
                        stdout=subprocess.DEVNULL)
@@ -90,7 +106,7 @@ def ensure_built(outdir=DEFAULT_DIR) -> dict[str, Path]:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m swarm_fmu_fmus.build")
-    ap.add_argument("-o", "--out", default=str(DEFAULT_DIR))
+    ap.add_argument("-o", "--out", default=None, help="output folder (default: the build cache)")
     args = ap.parse_args(argv)
     for name, path in build_all(args.out).items():
         print(f"{name}: {path}")

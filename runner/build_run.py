@@ -31,6 +31,6 @@ def make_plant(scenario, engine: str, fmu_dir=None):
     if engine == "direct":
         from .plant_direct import DirectPlant
         return DirectPlant(scenario)
-    from swarm_fmu_fmus.build import ensure_built, DEFAULT_DIR
+    from swarm_fmu_fmus.build import ensure_built
     from .plant_fmu import FmuPlant
-    return FmuPlant(scenario, ensure_built(fmu_dir or DEFAULT_DIR))
+    return FmuPlant(scenario, ensure_built(fmu_dir))

@@ -62,7 +62,7 @@ def _parser():
                     help="override a scenario value, e.g. --set simulation.t_end=20 (repeatable)")
     ap.add_argument("--engine", choices=("fmu", "direct"), default="fmu",
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
-    ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default fmus/build/)")
+    ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary table")
     ap.add_argument("--workers", type=int, default=None,
                     help="sweeps: number of local Dask worker processes (default: the number of cores)")

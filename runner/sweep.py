@@ -76,8 +76,8 @@ def run_sweep(scenario, args) -> int:
     out_dir = Path(args.output or sw.output or Path("out") / scenario.name)
     fmu_paths = None
     if args.engine == "fmu":
-        from swarm_fmu_fmus.build import ensure_built, DEFAULT_DIR
-        fmu_paths = ensure_built(Path(args.fmu_dir) if args.fmu_dir else DEFAULT_DIR)
+        from swarm_fmu_fmus.build import ensure_built
+        fmu_paths = ensure_built(Path(args.fmu_dir) if args.fmu_dir else None)
     tasks = tasks_for(scenario, planner, plans, out_dir, args.engine, fmu_paths)
     subset = bool(chosen) or sw.only is not None
     summary = Summary(out_dir, plans, {t["index"]: t["overrides"] for t in tasks},

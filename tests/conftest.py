@@ -3,7 +3,7 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def built_fmus(tmp_path_factory):
+def fmu_dir(tmp_path_factory):
     """The project's three FMUs, built once per test session into a temporary folder (in a
     subprocess, as swarm-run builds them); the folder."""
     from swarm_fmu_fmus.build import ensure_built

@@ -1,16 +1,12 @@
-import shutil
-
 import pytest
 from fmpy import extract
 
-from swarm_fmu_fmus.build import ensure_built
+from swarm_fmu_fmus.build import fmu_paths
 
 
 @pytest.fixture(scope="session")
-def fmu_dirs(tmp_path_factory):
-    """Build the FMUs into a temporary folder (in a subprocess) and extract each once."""
-    out = tmp_path_factory.mktemp("fmus")
-    paths = ensure_built(out)
-    dirs = {name: extract(str(p), str(out / f"{name}.x")) for name, p in paths.items()}
-    yield paths, dirs
-    shutil.rmtree(out, ignore_errors=True)
+def fmu_dirs(fmu_dir, tmp_path_factory):
+    """The session's FMUs (tests/conftest.py), each extracted once: (paths, folders)."""
+    out = tmp_path_factory.mktemp("fmus_extracted")
+    paths = fmu_paths(fmu_dir)
+    return paths, {name: extract(str(p), str(out / name)) for name, p in paths.items()}

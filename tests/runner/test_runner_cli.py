@@ -13,9 +13,9 @@ from swarm_fmu_runner.cli import main
 SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
 
 
-def test_run_writes_the_log_and_prints_the_summary(paper, fmu_build_dir, tmp_path, capsys):
+def test_run_writes_the_log_and_prints_the_summary(paper, fmu_dir, tmp_path, capsys):
     out = tmp_path / "run.mcap"
-    rc = main([str(paper), "--set", "simulation.t_end=1", "--fmu-dir", str(fmu_build_dir), "-o", str(out)])
+    rc = main([str(paper), "--set", "simulation.t_end=1", "--fmu-dir", str(fmu_dir), "-o", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "settle 0.01 deg" in text and "sat1-sat2" in text and "real-time factor" in text
@@ -55,10 +55,10 @@ def test_unknown_override_is_a_usage_error(paper, tmp_path):
 
 
 @pytest.mark.parametrize("engine", ["fmu", "direct"])
-def test_failure_mid_run_names_the_instance_and_time_and_keeps_a_valid_log(paper, fmu_build_dir, tmp_path, engine):
+def test_failure_mid_run_names_the_instance_and_time_and_keeps_a_valid_log(paper, fmu_dir, tmp_path, engine):
     out = tmp_path / "div.mcap"
     out.write_bytes(b"previous result")
-    p = subprocess.run(SWARM_RUN + [str(paper), "--engine", engine, "--fmu-dir", str(fmu_build_dir),
+    p = subprocess.run(SWARM_RUN + [str(paper), "--engine", engine, "--fmu-dir", str(fmu_dir),
                                     "--set", "simulation.h=0.5", "--set", "controller.u_max=null",
                                     "--set", "simulation.t_end=50", "--set", "simulation.log_every=1",
                                     "-o", str(out)], capture_output=True, text=True)

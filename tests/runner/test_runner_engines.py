@@ -33,9 +33,9 @@ def trace(scenario, engine, fmu_dir=None):
 
 
 @pytest.mark.parametrize("u_max", ["1.0", "null"])
-def test_fmu_engine_agrees_with_direct_engine_over_20_s(fmu_build_dir, paper, u_max):
+def test_fmu_engine_agrees_with_direct_engine_over_20_s(fmu_dir, paper, u_max):
     sc = load_scenario(paper, overrides=["simulation.t_end=20", f"controller.u_max={u_max}"])
-    a, _ = trace(sc, "fmu", fmu_build_dir)
+    a, _ = trace(sc, "fmu", fmu_dir)
     b, _ = trace(sc, "direct")
     assert a.shape == (2001, 4 * 6 + 4 * 13 + 9)
     assert np.max(np.abs(a - b)) <= 1e-9

@@ -2,9 +2,8 @@
 
 
 def register(sub):
-    from swarm_fmu_fmus.build import DEFAULT_DIR
-    p = sub.add_parser("build", help="build every FMU (default into fmus/build/)")
-    p.add_argument("-o", "--out", default=str(DEFAULT_DIR), help="output folder")
+    p = sub.add_parser("build", help="build every FMU (default into the build cache, ~/.cache/swarm-fmu)")
+    p.add_argument("-o", "--out", default=None, help="output folder (default: the build cache)")
     p.set_defaults(func=run)
 
 

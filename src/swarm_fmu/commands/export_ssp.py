@@ -11,7 +11,7 @@ def register(sub):
     p.add_argument("-o", "--output", help="the .ssp to write (default: <scenario name>.ssp)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a scenario value, e.g. --set simulation.t_end=20 (repeatable)")
-    p.add_argument("--fmu-dir", help="where the FMUs are built and cached (default fmus/build/)")
+    p.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
     p.set_defaults(func=run)
 
 

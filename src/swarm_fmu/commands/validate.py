@@ -5,14 +5,14 @@ from pathlib import Path
 
 def register(sub):
     p = sub.add_parser("validate", help="run fmpy's validation on each FMU; non-zero exit on any problem")
-    p.add_argument("dir", nargs="?", help="folder with .fmu files, or one .fmu (default fmus/build/)")
+    p.add_argument("dir", nargs="?", help="folder with .fmu files, or one .fmu (default: the build cache)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from fmpy.validation import validate_fmu
-    from swarm_fmu_fmus.build import DEFAULT_DIR
-    folder = Path(args.dir or DEFAULT_DIR)
+    from swarm_fmu_fmus.build import default_dir
+    folder = Path(args.dir) if args.dir else default_dir()
     fmus = sorted(folder.glob("*.fmu")) if folder.is_dir() else [folder]
     if not fmus or not all(p.exists() for p in fmus):
         print(f"swarm-fmu validate: no .fmu files in {folder} (run `swarm-fmu build` first)", file=sys.stderr)

@@ -39,11 +39,11 @@ class ExportResult:
 
 def export_ssp(scenario, out, fmu_dir=None) -> ExportResult:
     """Write the scenario's SSP archive to `out`; builds (or reuses) the FMUs it needs."""
-    from swarm_fmu_fmus.build import DEFAULT_DIR, ensure_built
+    from swarm_fmu_fmus.build import ensure_built
     from swarm_fmu_fmus.build_network import ensure_network_fmu
     out = Path(out)
     wiring = swarm_wiring(scenario)
-    fmus = dict(ensure_built(fmu_dir or DEFAULT_DIR))
+    fmus = dict(ensure_built(fmu_dir))
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_ssp_") as tmp:
         tables = network_tables.write_tables(network_tables.network_tables(scenario),
                                              Path(tmp) / network_tables.FILE_NAME)
