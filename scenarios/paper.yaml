@@ -1,8 +1,8 @@
 # Scenario 1 of Liang, Sun, Wang, "Attitude coordination of satellite swarms with
 # communication delays", Aircraft Engineering and Aerospace Technology 85/3 (2013).
-# Every number below is from /work/shared/paper/EQUATIONS.md section 6 (the clean
-# restatement of the paper's example); the section / table each block checks
-# against is named in its comment. Format: docs/scenario-format.md.
+# Every number below is from the paper's numerical example ("Numerical simulations");
+# the model, and the readings taken where the paper is ambiguous, are in docs/model.md; each
+# block's comment names the docs/model.md section it follows. Format: docs/scenario-format.md.
 name: paper
 description: >-
   Scenario 1 of Liang, Sun, Wang (2013): four satellites, constant disturbances,
@@ -11,7 +11,7 @@ description: >-
 satellite_defaults:
   disturbance_scale: 1          # Scenario 2 of the paper ("disturbances x 2") sets this to 2
 
-# EQUATIONS.md §6: nominal inertias J0_i (kg m^2), ΔJ_i = scale × J0_i, disturbances
+# The example: nominal inertias J0_i (kg m^2), ΔJ_i = scale × J0_i, disturbances
 # d_i (N m, constant, body frame), initial states ω(0) (rad/s) and σ(0) (MRP N->B).
 satellites:
   - name: sat1
@@ -39,18 +39,18 @@ satellites:
     omega0: [-0.37, -0.19, -0.23]
     disturbance: [0.09, -0.15, 0.1]
 
-# EQUATIONS.md §6 "Control parameters" and §5 (d0 reading, ε patch reading).
+# The example's control parameters; readings: docs/model.md "Sliding manifolds", "Switching gain d0".
 controller:
   manifold: fsm                # the paper's fast sliding manifold s = σ̇e + a σe + b sig(σe)^α
   a: 0.6
   b: 0.8
   alpha: 5/7
-  eps: 1.0e-4                  # radius of the C1 patch of sig(x)^α (Reading, §5)
-  d0: auto                     # §5 default; gives d0 ≈ [0.02867, 0.02623, 0.01371, 0.01843]
+  eps: 1.0e-4                  # radius of the C1 patch of sig(x)^α (a reading, docs/model.md)
+  d0: auto                     # docs/model.md default; gives d0 ≈ [0.02867, 0.02623, 0.01371, 0.01843]
   u_max: 1.0                   # |u_k| <= 1 N m
   boundary_layer: 0            # exact sgn (the paper's law)
 
-# EQUATIONS.md §6 "Desired motion": σd(0) = [−0.5, −0.4, 0.3] and
+# The example's desired motion (docs/model.md "Reference motion"): σd(0) = [−0.5, −0.4, 0.3] and
 # ωd(t) = [0.1 cos(t/40), −0.1 sin(t/50), −0.1 cos(t/60)] rad/s, written as
 # ωd,k = amplitude_k cos(t/period_k + phase_k):  −0.1 sin(x) = 0.1 cos(x + π/2).
 reference:
@@ -60,8 +60,8 @@ reference:
     period: [40, 50, 60]
     phase: [0, pi/2, 0]
 
-# EQUATIONS.md §6 "Delays" and "switching topology". A link `from: satj, to: sati`
-# carries s_j to satellite i; its delay is the paper's T_ij and its k_j is k^j_ij.
+# The example's delays and switching topology (docs/model.md "Network"). A link
+# `from: satj, to: sati` carries s_j to satellite i; its delay is the paper's T_ij and its k_j is k^j_ij.
 #   T12 = T21 + 0.2 = T13 + 0.1 = T31 − 0.4 = T14 − 0.1 = T41 − 0.2 = T23 + 0.3
 #       = T32 + 0.6 = T24 + 0.5 = T42 + 0.4 = T34 − 0.3 = T43 + 0.7
 #   k^2_12(t) = k^3_13(t+1) = k^4_14(t+1.3) = k^1_21(t+2.2) = k^3_23(t+0.3)
@@ -69,8 +69,8 @@ reference:
 #       = k^1_41(t+3) = k^2_42(t+1.7) = k^3_43(t+0.8)
 # so e.g. k^3_13(t) = k^2_12(t − 1). k^i_ij = 6 on every link; k^j_ij = 100 k^s_ij.
 # T24, T32, T42 and T43 go negative for part of the run (T12 reaches 0.3 s, e.g. at
-# t = 25π ≈ 78.5 s; EQUATIONS.md lists only T43, T32, T24): the network clamps them at 0
-# (Reading, §6), and the loader warns about it.
+# t = 25π ≈ 78.5 s): the network clamps them at 0 (a reading, docs/model.md "Network"),
+# and the loader warns about it.
 network:
   definitions:
     T12: 0.8 + 0.5*sin(t/10)*cos(t/5)      # T12(t), in [0.3, 1.3] s
@@ -93,7 +93,7 @@ network:
     - {from: sat2, to: sat4, delay: T12 - 0.4, k_j: k212(t - 1.7)}    # T42,       k^2_42(t)
     - {from: sat3, to: sat4, delay: T12 - 0.7, k_j: k212(t - 0.8)}    # T43,       k^3_43(t)
 
-# The paper states no control period, integrator or tolerance (EQUATIONS.md §7):
+# The paper states no control period, integrator or tolerance (docs/model.md "Readings"):
 # these are this reproduction's choices.
 simulation:
   t_end: 100                   # s, the paper's 0–100 s

@@ -1,7 +1,7 @@
 # 64 satellites on a directed ring: sat_k sends its sliding variable s_k to sat_(k+1), and
 # sat64 to sat1. The satellites are generated (docs/scenario-format.md, "Generated swarms"):
 # the paper's four nominal inertias, inertia uncertainties and disturbances (Liang, Sun, Wang
-# 2013; EQUATIONS.md section 6) are cycled over sat1..sat64; the initial attitudes are
+# 2013; as in scenarios/paper.yaml) are cycled over sat1..sat64; the initial attitudes are
 # uniformly random on SO(3) and the initial rates uniform in +-0.5 rad/s per axis, both drawn
 # from `seed`. Controller and reference are the paper's, without the torque limit. Every link
 # has the paper's delay shape T12(t) plus 0.1 s per (sender mod 3), and is up 6 s out of
