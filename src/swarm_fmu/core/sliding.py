@@ -7,7 +7,7 @@
 sig(x)^alpha = sgn(x)|x|^alpha has an unbounded derivative at x = 0 (Remark 6). Inside |x| < eps
 it is replaced by the C1 patch r1 x + r2 x|x|, r1 = (2 - alpha) eps^(alpha-1),
 r2 = (alpha - 1) eps^(alpha-2), whose derivative r1 + 2 r2 |x| is used in Q, so s and its
-derivative stay consistent (EQUATIONS.md section 5, Reading).
+derivative stay consistent (a reading: docs/model.md, "Sliding manifolds").
 """
 import math
 from typing import NamedTuple

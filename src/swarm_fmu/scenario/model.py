@@ -24,7 +24,7 @@ MANIFOLDS = ("fsm", "lsm", "tsm")
 
 @dataclass(frozen=True)
 class Controller:
-    """Sliding-mode controller parameters of one satellite (EQUATIONS.md §4–5)."""
+    """Sliding-mode controller parameters of one satellite (docs/model.md)."""
 
     manifold: str            #: "fsm" | "lsm" | "tsm"
     a: float

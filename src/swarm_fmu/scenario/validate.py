@@ -183,7 +183,7 @@ def _simulation(ck: Checker, root: Field) -> Simulation | None:
 
 
 def _resolve_d0(ck: Checker, sat: dict, ref: Reference) -> float | None:
-    """``d0: auto``: EQUATIONS.md section 5's default, from swarm_fmu.core.control."""
+    """``d0: auto``: the default of docs/model.md ("Switching gain d0"), from swarm_fmu.core.control."""
     path = f"{sat['field'].path}.controller.d0"
     try:
         from swarm_fmu.core.control import default_d0

@@ -1,4 +1,4 @@
-"""scenarios/paper.yaml is Scenario 1 of the paper exactly (EQUATIONS.md §6)."""
+"""scenarios/paper.yaml is Scenario 1 of the paper exactly (its numerical example)."""
 import dataclasses
 import math
 
@@ -81,7 +81,7 @@ def test_reference(sc):
         math.sqrt((0.1 / 40) ** 2 + (0.1 / 50) ** 2 + (0.1 / 60) ** 2), rel=1e-15)
 
 
-# (sender, receiver) -> (delay offset w.r.t. T12, time shift of k212), from EQUATIONS.md §6
+# (sender, receiver) -> (delay offset w.r.t. T12, time shift of k212), from the paper's example
 TABLE = {
     (2, 1): (0.0, 0.0), (3, 1): (-0.1, 1.0), (4, 1): (0.1, 1.3), (1, 2): (-0.2, 2.2),
     (3, 2): (-0.3, 0.3), (4, 2): (-0.5, 0.6), (1, 3): (0.4, 2.0), (2, 3): (-0.6, 0.4),
