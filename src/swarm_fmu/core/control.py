@@ -113,7 +113,9 @@ def torque(p: ControlParams, tr: Tracking, K: float, S, Phi: float):
 
 def default_d0(J0, dJ, disturbance, omega_d_max: float, omega_dot_d_max: float,
                sigma_bar: float = 1.0) -> float:
-    """The `d0: auto` reading (docs/model.md, "Switching gain d0"): a scalar switching gain that dominates the lumped uncertainty.
+    """The `d0: auto` reading: a scalar switching gain that dominates the lumped uncertainty.
+
+    See docs/model.md, "Switching gain d0".
 
     d0 = ((1 + sigma_bar^2)/4) (sqrt(3) nu + |dJ| (omega_d,max^2 + omega_dot_d,max)) / lambda_min(J0)
     with nu = max_k |d_k|, |dJ| the largest eigenvalue magnitude of dJ, sigma_bar = 1 (short set).
