@@ -1,8 +1,8 @@
 """Delay/topology network block: delayed, weighted coordination inputs.
 
 For every directed link j -> i (sender j, receiver i) the controller of
-satellite i needs s_j delayed by T_ij(t) and the link weights (EQUATIONS.md
-§5).  Per receiver the block delivers three quantities, whatever the swarm
+satellite i needs s_j delayed by T_ij(t) and the link weights (docs/model.md,
+"Network").  Per receiver the block delivers three quantities, whatever the swarm
 size::
 
     K_i   = sum_{links j->i} k^i_ij(t_k)
@@ -14,7 +14,7 @@ so that u^c_i = -P0_i (K_i s_i - S_i + Phi_i sgn(s_i)).
 Units: t, h and delays in s; s in the controller's units; k^i, k^j in 1/s,
 k^s such that k^s ||s||^(1/2) has the units of k^j s.
 
-Semantics (the Readings of EQUATIONS.md §5 and §6):
+Semantics (the readings of docs/model.md, "Network"):
 
 * Time is the integer clock t_k = k h.  Every sender's s is stored at every
   grid time; s_j(t_k - T) is the linear interpolation between the two grid

@@ -137,7 +137,7 @@ def fig_sweep_ki(results, tol=0.01) -> "Figure":
 
 
 def fig_sweep_d0(results, tol=0.01) -> "Figure":
-    """Settling time and error floor against the switching gain d0 (x the EQUATIONS.md default)."""
+    """Settling time and error floor against the switching gain d0 (x the `d0: auto` default, docs/model.md)."""
     fig = new_figure(11, 4.8)
     ax_s, ax_f = fig.subplots(1, 2)
     spec = (("paper-nolimit", "-o", "coordinated, no limit"), ("paper-nolimit-k0", "--s", "no coordination, no limit"),

@@ -132,7 +132,7 @@ def write_tables(results, path, tolerances, tol_keys, remark7_candidates, demand
              "\n## Coordination weight (k^i on every link, k^j = 2/3 k^i, h = 0.01 s)\n\nWith |u| <= 1 N m:\n\n",
              sweep_table(results, "ki", "paper", "k^i"),
              "\nWithout the limit:\n\n", sweep_table(results, "ki", "paper-nolimit", "k^i"),
-             "\n## Switching-gain sweep (d0 × the EQUATIONS.md default, h = 0.01 s)\n"]
+             "\n## Switching-gain sweep (d0 × the `d0: auto` default, h = 0.01 s)\n"]
     for base in ("paper-nolimit", "paper-nolimit-k0", "paper", "paper-k0"):
         parts += [f"\n`{base}`:\n\n", sweep_table(results, "d0", base, "d0 scale")]
     parts += ["\n## Disturbances × 2 with Scenario 1's switching gain (d0 not recomputed)\n\n",
