@@ -11,9 +11,6 @@ try:                                   # inside the .fmu: a top-level module in 
     from swarm_fmu_slave import SwarmSlave
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
     from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
-from pythonfmu import Boolean, Fmi2Variability
-from pythonfmu.enums import Fmi2Causality
-
 from swarm_fmu.core import control
 from swarm_fmu.core.inertia import inertia_problems
 from swarm_fmu.core.sliding import Manifold, KINDS
@@ -27,38 +24,35 @@ class AttitudeController(SwarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.vr_J0 = self.param("J0", EYE, "nominal inertia J0 (row-major J0[1]..J0[9]), kg.m2")
-        self.vr_a = self.param("a", (0.6,), "linear manifold gain a, 1/s")
-        self.vr_b = self.param("b", (0.8,), "terminal manifold gain b, 1/s")
-        self.vr_alpha = self.param("alpha", (5.0 / 7.0,), "terminal exponent alpha, 0.5 < alpha < 1, 1")
-        self.vr_eps = self.param("eps", (1e-4,), "radius of the C1 patch of sig(x)^alpha, 1")
-        self.vr_d0 = self.param("d0", (0.02,), "switching gain d0, rad/s2")
-        self.vr_umax = self.param("u_max", (1.0,), "torque limit per axis (if limit_torque), N.m")
-        self.vr_bl = self.param("boundary_layer", (0.0,), "0: exact sgn(s); > 0: sat(s/boundary_layer), 1/s")
+        self.vr_J0 = self.param("J0", EYE, "nominal inertia J0 (row-major J0[1]..J0[9])", "kg.m2")
+        self.vr_a = self.param("a", (0.6,), "linear manifold gain a", "1/s")
+        self.vr_b = self.param("b", (0.8,), "terminal manifold gain b", "1/s")
+        self.vr_alpha = self.param("alpha", (5.0 / 7.0,), "terminal exponent alpha, 0.5 < alpha < 1", "1")
+        self.vr_eps = self.param("eps", (1e-4,), "radius of the C1 patch of sig(x)^alpha", "1")
+        self.vr_d0 = self.param("d0", (0.02,), "switching gain d0", "rad/s2")
+        self.vr_umax = self.param("u_max", (1.0,), "torque limit per axis (if limit_torque)", "N.m")
+        self.vr_bl = self.param("boundary_layer", (0.0,), "0: exact sgn(s); > 0: sat(s/boundary_layer)", "1/s")
         self.str_param("manifold", "fsm", "sliding manifold: fsm | lsm | tsm")
-        self.r.append(None)
-        self.limit_torque = True
-        self.register_variable(Boolean("limit_torque", causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
-                                       description="clip each torque component to +-u_max"))
-        own = self.input("sigma_BN", Z3, "own MRP sigma_BN, 1")
-        self.input("omega_BN_B", Z3, "own body rate, rad/s")
-        self.input("sigma_RN", Z3, "reference MRP sigma_RN, 1")
-        self.input("omega_RN_R", Z3, "reference rate in R, rad/s")
-        self.input("omega_dot_RN_R", Z3, "reference angular acceleration in R, rad/s2")
-        self.vr_coord = self.input("coord_K", (0.0,), "network: K_i = sum_j k^i_ij, 1/s")
-        self.input("coord_S", Z3, "network: S_i = sum_j k^j_ij s_j(t - T_ij), 1/s2")
-        self.input("coord_Phi", (0.0,), "network: Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2), rad/s2")
+        self.bool_param("limit_torque", True, "clip each torque component to +-u_max")
+        own = self.input("sigma_BN", Z3, "own MRP sigma_BN", "1")
+        self.input("omega_BN_B", Z3, "own body rate", "rad/s")
+        self.input("sigma_RN", Z3, "reference MRP sigma_RN", "1")
+        self.input("omega_RN_R", Z3, "reference rate in R", "rad/s")
+        self.input("omega_dot_RN_R", Z3, "reference angular acceleration in R", "rad/s2")
+        self.vr_coord = self.input("coord_K", (0.0,), "network: K_i = sum_j k^i_ij", "1/s")
+        self.input("coord_S", Z3, "network: S_i = sum_j k^j_ij s_j(t - T_ij)", "1/s2")
+        self.input("coord_Phi", (0.0,), "network: Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2)", "rad/s2")
         self.vr_in = own
         n_in = self.vr_coord + 5 - own
         tracking_inputs = list(range(own, own + 12))         # sigma, omega, sigma_RN, omega_RN_R
         all_inputs = list(range(own, own + n_in))
-        self.vr_ucmd = self.output("torque_cmd_B", Z3, "commanded torque before saturation, N.m", all_inputs)
-        self.vr_u = self.output("torque_B", Z3, "commanded torque after saturation, N.m", all_inputs)
-        self.vr_s = self.output("s", Z3, "sliding variable s_i, 1/s", tracking_inputs)
-        self.vr_se = self.output("sigma_BR", Z3, "attitude error MRP of B w.r.t. R (short set), 1", tracking_inputs)
-        self.vr_we = self.output("omega_BR_B", Z3, "rate error omega_BN_B - C_BR omega_RN_R, rad/s", tracking_inputs)
-        self.vr_theta = self.output("theta_err_deg", (0.0,), "principal attitude error angle, deg", tracking_inputs)
+        self.vr_ucmd = self.output("torque_cmd_B", Z3, "commanded torque before saturation", "N.m", all_inputs)
+        self.vr_u = self.output("torque_B", Z3, "commanded torque after saturation", "N.m", all_inputs)
+        self.vr_s = self.output("s", Z3, "sliding variable s_i", "1/s", tracking_inputs)
+        self.vr_se = self.output("sigma_BR", Z3, "attitude error MRP of B w.r.t. R (short set)", "1", tracking_inputs)
+        self.vr_we = self.output("omega_BR_B", Z3, "rate error omega_BN_B - C_BR omega_RN_R", "rad/s",
+                                 tracking_inputs)
+        self.vr_theta = self.output("theta_err_deg", (0.0,), "principal attitude error angle", "deg", tracking_inputs)
         self.params = None
         self.tracking = None          # cached stage 1 (own state + reference)
         self.fresh = False            # outputs reflect the current inputs
@@ -101,18 +95,26 @@ class AttitudeController(SwarmSlave):
 
     # lazy direct feedthrough -------------------------------------------------------------
     def set_real(self, vrs, values):
+        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
+            return
         r = self.r
         for vr, v in zip(vrs, values):
             r[vr] = v
-        if min(vrs) < self.vr_coord:     # the own state or the reference changed: stage 1 again
+        if vrs and min(vrs) < self.vr_coord:     # the own state or the reference changed: stage 1 again
             self.tracking = None
         self.fresh = False
 
     def get_real(self, vrs):
-        if not self.initialized:
-            self._preview()
-        elif not self.fresh:
-            self._evaluate()
+        if not self._stepping or not self._reals.issuperset(vrs):
+            refused = self._get_refused(vrs)     # also: the preview in Initialization Mode
+            if refused is not None:
+                return refused
+        if not self.fresh and self.initialized:
+            try:
+                self._evaluate()
+            except Exception as e:               # never let an exception reach pythonfmu (fmi2Fatal)
+                self._refuse("fmi2GetReal", f"{self._names(vrs)}: evaluating the law failed: {e!r}")
+                return [float("nan")] * len(vrs)
         r = self.r
         return [r[vr] for vr in vrs]
 

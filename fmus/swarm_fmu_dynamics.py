@@ -22,6 +22,7 @@ from swarm_fmu.core.inertia import inertia_problems
 from swarm_fmu.core.mrp import short
 
 EYE = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+MAX_SUBSTEPS = 10000                   # one doStep of 10000 RK4 substeps takes ~0.1 s
 
 
 class SatelliteDynamics(SwarmSlave):
@@ -30,22 +31,24 @@ class SatelliteDynamics(SwarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.vr_J = self.param("J", EYE, "true inertia J (row-major J[1]..J[9] = J11 J12 J13 J21 ..), kg.m2")
-        self.vr_sigma0 = self.param("sigma0", (0.0,) * 3, "initial MRP sigma_BN, 1")
-        self.vr_omega0 = self.param("omega0", (0.0,) * 3, "initial body rate omega_BN_B, rad/s")
-        self.vr_dist = self.param("disturbance_B", (0.0,) * 3, "constant disturbance torque, body frame, N.m")
-        self.int_param("substeps", 1, "RK4 substeps per communication step, 1")
-        self.vr_u = self.input("torque_B", (0.0,) * 3, "control torque to apply (see torque_applied_B), body frame, N.m")
-        self.vr_sigma = self.output("sigma_BN", (0.0,) * 3, "MRP of body B w.r.t. inertial N (short set), 1")
-        self.vr_omega = self.output("omega_BN_B", (0.0,) * 3, "body rate w.r.t. N in body frame, rad/s")
-        self.int_output("shadow_switches", "number of switches to the MRP shadow set so far, 1")
+        self.vr_J = self.param("J", EYE, "true inertia J (row-major J[1]..J[9] = J11 J12 J13 J21 ..)", "kg.m2")
+        self.vr_sigma0 = self.param("sigma0", (0.0,) * 3, "initial MRP sigma_BN", "1")
+        self.vr_omega0 = self.param("omega0", (0.0,) * 3, "initial body rate omega_BN_B", "rad/s")
+        self.vr_dist = self.param("disturbance_B", (0.0,) * 3, "constant disturbance torque, body frame", "N.m")
+        self.int_param("substeps", 1, f"RK4 substeps per communication step, 1 to {MAX_SUBSTEPS}", 1, MAX_SUBSTEPS)
+        self.vr_u = self.input("torque_B", (0.0,) * 3, "control torque to apply (see torque_applied_B), body frame",
+                               "N.m")
+        self.vr_sigma = self.output("sigma_BN", (0.0,) * 3, "MRP of body B w.r.t. inertial N (short set)", "1")
+        self.vr_omega = self.output("omega_BN_B", (0.0,) * 3, "body rate w.r.t. N in body frame", "rad/s")
+        self.int_output("shadow_switches", "number of switches to the MRP shadow set so far")
         # added last, so the value references above stay what they were
         self.vr_fail = self.param("actuator_fail_time", (1e300,),
-                                  "from the first step starting at or after this time the actuators are stuck, s")
-        self.vr_stuck = self.param("actuator_stuck_B", (0.0,) * 3, "torque of the failed actuators, body frame, N.m")
-        self.vr_bias = self.param("torque_bias_B", (0.0,) * 3, "actuator bias added to torque_B before failure, N.m")
+                                  "from the first step starting at or after this time the actuators are stuck"
+                                  " (+inf: never)", "s", allow_inf=True)
+        self.vr_stuck = self.param("actuator_stuck_B", (0.0,) * 3, "torque of the failed actuators, body frame", "N.m")
+        self.vr_bias = self.param("torque_bias_B", (0.0,) * 3, "actuator bias added to torque_B before failure", "N.m")
         self.vr_applied = self.output("torque_applied_B", (0.0,) * 3,
-                                      "torque the actuators apply over the next step, body frame, N.m",
+                                      "torque the actuators apply over the next step, body frame", "N.m",
                                       depends_on=range(self.vr_u, self.vr_u + 3))
         self.sigma = self.omega = (0.0, 0.0, 0.0)
         self.body = None
@@ -56,18 +59,10 @@ class SatelliteDynamics(SwarmSlave):
         r = self.r[self.vr_J:self.vr_J + 9]
         return (tuple(r[0:3]), tuple(r[3:6]), tuple(r[6:9]))
 
-    def validate(self):
-        problems = [f"J: {p}" for p in inertia_problems(self._J())]
-        if self.substeps < 1:
-            problems.append(f"substeps: must be >= 1, got {self.substeps}")
-        if self.r[self.vr_fail] != self.r[self.vr_fail]:
-            problems.append("actuator_fail_time: must be a number, got nan")
-        for name, vr in (("actuator_stuck_B", self.vr_stuck), ("torque_bias_B", self.vr_bias)):
-            if not all(math.isfinite(x) for x in self.vec(vr)):
-                problems.append(f"{name}: must be finite, got {self.vec(vr)}")
-        return problems
+    def validate(self):                # finiteness and the bounds of substeps: the base
+        return [f"J: {p}" for p in inertia_problems(self._J())]
 
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+    def experiment(self, start_time, stop_time, tolerance):
         self.t_next = start_time
 
     def initialize(self):
@@ -97,6 +92,8 @@ class SatelliteDynamics(SwarmSlave):
         return (r[u], r[u + 1], r[u + 2])
 
     def set_real(self, vrs, values):
+        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
+            return
         r = self.r
         for vr, v in zip(vrs, values):
             r[vr] = v
@@ -113,7 +110,7 @@ class SatelliteDynamics(SwarmSlave):
         sig, om = self.sigma, self.omega
         if not math.isfinite(sig[0] + sig[1] + sig[2] + om[0] + om[1] + om[2]):
             self.log(f"{self.instance_name}: the state became non-finite in the step from t={t!r} s "
-                     f"(sigma={sig}, omega={om}); the motion diverged", Fmi2Status.error)
+                     f"(sigma={sig}, omega={om}); the motion diverged", Fmi2Status.discard)
             return False
         self.t_next = t + h
         self._publish()

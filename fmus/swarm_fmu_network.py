@@ -27,9 +27,9 @@ import sys
 from pathlib import Path
 
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE
 
 import numpy as np
 from pythonfmu.enums import Fmi2Status
@@ -83,6 +83,9 @@ def _load_tables(resources):
     return t
 
 
+EVALUATING = (STEP_COMPLETE, INITIALIZATION_MODE)   # states in which a read evaluates the network
+
+
 class SwarmNetwork(SwarmSlave):
     description = "Delay/topology network of a satellite swarm: delayed, weighted s_j per receiver (swarm-fmu)"
 
@@ -94,15 +97,15 @@ class SwarmNetwork(SwarmSlave):
         self.n, self.h = len(names), float(t["h"])
         self.n_steps = t["delay"].shape[0] - 1
         self.description = f"{self.description}; scenario {str(t['scenario'])!r}, {len(snd)} links"
-        vrs = [self.input(f"{name}.s", (0.0,) * 3, f"sliding variable s of {name}, 1/s") for name in names]
+        vrs = [self.input(f"{name}.s", (0.0,) * 3, f"sliding variable s of {name}", "1/s") for name in names]
         self.vr_s = vrs[0]
         outs = []
         for i, name in enumerate(names):
             senders = sorted({j for j, r in zip(snd, rcv) if r == i})
             deps = [vrs[j] + c for j in senders for c in range(3)]
-            outs.append(self.output(f"{name}.coord_K", (0.0,), f"K of {name}: sum of k^i over its links, 1/s"))
-            self.output(f"{name}.coord_S", (0.0,) * 3, f"S of {name}: sum of k^j s_j(t - T), 1/s2", deps)
-            self.output(f"{name}.coord_Phi", (0.0,), f"Phi of {name}: sum of k^s |s_j(t - T)|^1/2, rad/s2", deps)
+            outs.append(self.output(f"{name}.coord_K", (0.0,), f"K of {name}: sum of k^i over its links", "1/s"))
+            self.output(f"{name}.coord_S", (0.0,) * 3, f"S of {name}: sum of k^j s_j(t - T)", "1/s2", deps)
+            self.output(f"{name}.coord_Phi", (0.0,), f"Phi of {name}: sum of k^s |s_j(t - T)|^1/2", "rad/s2", deps)
         self.vr_out = outs[0]            # n blocks [K, S1, S2, S3, Phi], one per receiver
         self.net = None
         self.k = 0                     # grid index of the FMU's current time
@@ -110,7 +113,7 @@ class SwarmNetwork(SwarmSlave):
         self.fresh = False             # outputs reflect the current inputs
         self.start_time = 0.0
 
-    def setup_experiment(self, start_time, stop_time, tolerance):
+    def experiment(self, start_time, stop_time, tolerance):
         self.start_time = start_time or 0.0
 
     def validate(self):
@@ -145,28 +148,42 @@ class SwarmNetwork(SwarmSlave):
 
     # ---- FMI -----------------------------------------------------------------------------------
     def set_real(self, vrs, values):
-        super().set_real(vrs, values)
+        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
+            return
+        r = self.r
+        for vr, v in zip(vrs, values):
+            r[vr] = v
         self.fresh = False
 
     def get_real(self, vrs):
-        if not self.fresh and self.net is not None and self.invalid is None:
+        if not self._stepping or not self._reals.issuperset(vrs):
+            refused = self._get_refused(vrs)
+            if refused is not None:
+                return refused
+        if not self.fresh and self.net is not None and self.state in EVALUATING:
             try:
                 self._evaluate()
             except Exception as e:    # never let an exception reach pythonfmu (fmi2Fatal)
                 self.invalid = f"evaluating the outputs at t = {self.k * self.h:g} s failed: {e!r}"
-                self.log(f"{self.instance_name}: {self.invalid}", Fmi2Status.error)
-        return super().get_real(vrs)
+                self._refuse("fmi2GetReal", f"{self._names(vrs)}: {self.invalid}")
+                return [float("nan")] * len(vrs)
+        r = self.r
+        return [r[vr] for vr in vrs]
 
     def step(self, t, h):
         k = round(t / self.h)
         if abs(t / self.h - k) > SNAP or abs(h / self.h - 1.0) > SNAP:
-            self.log(f"{self.instance_name}: doStep(t={t!r}, h={h!r}) is off the grid t_k = k * {self.h!r}",
-                     Fmi2Status.error)
+            self._refuse("fmi2DoStep", f"currentCommunicationPoint={t!r}, communicationStepSize={h!r}: off the "
+                                       f"network's grid t_k = k * {self.h!r}")
             return False
-        if k != self.k or k + 1 > self.n_steps:
-            self.log(f"{self.instance_name}: doStep from step {k} (t = {t!r} s): expected step {self.k},"
-                     f" at most {self.n_steps - 1} (the tables end at t = {self.n_steps * self.h:g} s)",
-                     Fmi2Status.error)
+        if k != self.k:
+            self._refuse("fmi2DoStep", f"currentCommunicationPoint={t!r}: step {k}, expected step {self.k} "
+                                       f"(t = {self.k * self.h:g} s)")
+            return False
+        if k + 1 > self.n_steps:      # the model cannot go on: fmi2Discard, then StepFailed
+            self.log(f"{self.instance_name}: fmi2DoStep: currentCommunicationPoint={t!r}: the network's tables "
+                     f"end at t = {self.n_steps * self.h:g} s (at most step {self.n_steps - 1})",
+                     Fmi2Status.discard)
             return False
         self._store(k)                 # commit s_j(t_k): the inputs as they are now
         self.k, self.fresh = k + 1, False
@@ -174,12 +191,10 @@ class SwarmNetwork(SwarmSlave):
 
     # ---- whole state ---------------------------------------------------------------------------
     def _get_fmu_state(self):
-        return {"r": list(self.r), "invalid": self.invalid, "k": self.k,
-                "samples": [list(s) for s in self.samples]}
+        return {**super()._get_fmu_state(), "k": self.k, "samples": [list(s) for s in self.samples]}
 
     def _set_fmu_state(self, state):
-        self.r[:] = state["r"]
-        self.invalid = state["invalid"]
+        super()._set_fmu_state(state)
         if self.invalid is None and self.net is not None:
             self.initialize()
             for k, s in enumerate(state["samples"]):

@@ -7,6 +7,8 @@ except ImportError:                    # in the source tree: the swarm_fmu_fmus 
 from swarm_fmu.core import reference
 from swarm_fmu.core.mrp import short
 
+MAX_SUBSTEPS = 10000
+
 
 class AttitudeReference(SwarmSlave):
     description = "Reference attitude motion omega_d(t) = A cos(t/P + phi), MRP sigma_RN (swarm-fmu)"
@@ -14,23 +16,21 @@ class AttitudeReference(SwarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.vr_amp = self.param("amplitude", (0.0,) * 3, "amplitude A_k of omega_d,k, rad/s")
-        self.vr_period = self.param("period", (1.0,) * 3, "period parameter P_k of omega_d,k (argument t/P_k), s")
-        self.vr_phase = self.param("phase", (0.0,) * 3, "phase phi_k of omega_d,k, rad")
-        self.vr_sigma0 = self.param("sigma0", (0.0,) * 3, "initial MRP sigma_RN, 1")
-        self.int_param("substeps", 1, "RK4 substeps per communication step, 1")
-        self.vr_sigma = self.output("sigma_RN", (0.0,) * 3, "MRP of reference R w.r.t. inertial N (short set), 1")
-        self.vr_omega = self.output("omega_RN_R", (0.0,) * 3, "reference rate in frame R, rad/s")
-        self.vr_omega_dot = self.output("omega_dot_RN_R", (0.0,) * 3, "reference angular acceleration in R, rad/s2")
+        self.vr_amp = self.param("amplitude", (0.0,) * 3, "amplitude A_k of omega_d,k", "rad/s")
+        self.vr_period = self.param("period", (1.0,) * 3, "period parameter P_k of omega_d,k (argument t/P_k)", "s")
+        self.vr_phase = self.param("phase", (0.0,) * 3, "phase phi_k of omega_d,k", "rad")
+        self.vr_sigma0 = self.param("sigma0", (0.0,) * 3, "initial MRP sigma_RN", "1")
+        self.int_param("substeps", 1, f"RK4 substeps per communication step, 1 to {MAX_SUBSTEPS}", 1, MAX_SUBSTEPS)
+        self.vr_sigma = self.output("sigma_RN", (0.0,) * 3, "MRP of reference R w.r.t. inertial N (short set)", "1")
+        self.vr_omega = self.output("omega_RN_R", (0.0,) * 3, "reference rate in frame R", "rad/s")
+        self.vr_omega_dot = self.output("omega_dot_RN_R", (0.0,) * 3, "reference angular acceleration in R",
+                                        "rad/s2")
         self.sigma = (0.0, 0.0, 0.0)
         self.motion = None
         self.start_time = 0.0
 
-    def validate(self):
-        problems = [f"period[{k + 1}]: must be non-zero" for k, p in enumerate(self.vec(self.vr_period)) if p == 0.0]
-        if self.substeps < 1:
-            problems.append(f"substeps: must be >= 1, got {self.substeps}")
-        return problems
+    def validate(self):                # finiteness and the bounds of substeps: the base
+        return [f"period[{k + 1}]: must be non-zero" for k, p in enumerate(self.vec(self.vr_period)) if p == 0.0]
 
     def _motion(self):
         return reference.ReferenceMotion(self.vec(self.vr_amp), self.vec(self.vr_period), self.vec(self.vr_phase))
@@ -48,7 +48,7 @@ class AttitudeReference(SwarmSlave):
         self.put(self.vr_omega, self.motion.omega(t))
         self.put(self.vr_omega_dot, self.motion.omega_dot(t))
 
-    def setup_experiment(self, start_time, stop_time, tolerance):
+    def experiment(self, start_time, stop_time, tolerance):
         self.start_time = start_time or 0.0
 
     def step(self, t, h):

@@ -3,22 +3,89 @@
 What it adds to pythonfmu's Fmi2Slave:
 - every Real lives in one flat list `self.r`, indexed by value reference, with fast
   `get_real`/`set_real` overrides (no per-variable lambda calls on the hot path);
-- vector variables `name[1]..name[n]` registered in one call;
-- exceptions never escape an FMI call: they are logged through the FMI logger and the step
-  returns fmi2Discard (an exception inside pythonfmu is fmi2Fatal, and freeing a Fatal
-  instance double-frees);
-- parameters are validated in exitInitializationMode; a bad parameter is logged with its
-  name and every later doStep is refused (fmi2Discard), so the instance stays safe to free;
+- vector variables `name[1]..name[n]` registered in one call, each Real with its unit
+  (`UnitDefinitions` with SI base-unit exponents, `unit=` and `displayUnit=` in the XML);
+- a strict FMI 2.0 Co-Simulation state machine (below);
 - get/set FMU state capture the whole internal state (pythonfmu's default restores only
-  settable variables), JSON-serialisable;
+  settable variables), JSON-serialisable, the state machine's state included;
 - ModelStructure declares each output's direct dependencies on inputs.
-"""
-import traceback
 
-from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, String
+The state machine (FMI 2.0, section 4.2.4). States: Instantiated, InitializationMode,
+StepComplete, StepFailed (after a doStep returned fmi2Discard), Terminated, Error. Allowed:
+
+    setupExperiment, enterInitializationMode   Instantiated
+    exitInitializationMode                     InitializationMode
+    setReal/Integer/Boolean/String             Instantiated, InitializationMode (inputs and
+                                               parameters), StepComplete (inputs only: every
+                                               parameter here is fixed)
+    getReal/Integer/Boolean/String             InitializationMode, StepComplete, StepFailed,
+                                               Terminated, Error
+    doStep                                     StepComplete, communicationStepSize finite and
+                                               > 0, currentCommunicationPoint finite
+    terminate                                  StepComplete, StepFailed
+    get/setFMUstate, reset, freeInstance       every state (setFMUstate restores the state's
+                                               state machine too; reset is pythonfmu's: a new
+                                               Python instance, back to Instantiated)
+
+Anything else is refused: an illegal call sequence, an unknown value reference or one of
+another type, setReal on an output, on a fixed parameter after exitInitializationMode, a
+non-finite Real parameter (`+inf` only where a parameter says so), an Integer parameter outside
+its [min, max] (declared in the XML), parameters the model's `validate()` rejects. A refused
+call has no effect, logs exactly one message through the FMI logger, "<instance>: <fmi2Function>:
+<variable>: <rule>", with the call's status (fmi2Error; fmi2Discard for a step the model could
+not complete), and an fmi2Error moves the instance to the Error state (sticky, as FMI 2.0 and
+the reference FMUs have it: only get, setFMUstate, reset and freeInstance work there).
+
+How the status reaches the host. pythonfmu 0.7.0's binary (PySlaveInstance.cpp, fmi2.cpp) maps
+a Python call that returns to fmi2OK, a doStep returning False to fmi2Discard, and any Python
+exception to fmi2Fatal, after already releasing the Python instance (freeing it afterwards
+double-frees). It offers no fmi2Error to Python. So this base never raises into pythonfmu; it
+logs the refusal with its status and, in doStep, returns False. The FMI status of a call is
+therefore the worst of what the binary returns and the statuses of the messages logged during
+the call: a native layer in front of pythonfmu's binary that forwards the logger (with
+pythonfmu's debug logging always on, filtered for the host) returns exactly that. With the
+stock binary alone, a refused doStep returns fmi2Discard and other refused calls fmi2OK, with
+the fmi2Error message logged.
+"""
+import math
+import traceback
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Status
 
 PARAM, INPUT, OUTPUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+
+INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE = "Instantiated", "InitializationMode", "StepComplete"
+STEP_FAILED, TERMINATED, ERROR = "StepFailed", "Terminated", "Error"
+DESCRIBING = "Describing"            # internal: pythonfmu reads the start values for the XML
+STATES = {s: s for s in (INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR)}
+SET_STATES = frozenset((INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE))
+GET_STATES = frozenset((INITIALIZATION_MODE, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR, DESCRIBING))
+WHERE = {"fmi2SetupExperiment": "Instantiated", "fmi2EnterInitializationMode": "Instantiated",
+         "fmi2ExitInitializationMode": "InitializationMode", "fmi2DoStep": "StepComplete",
+         "fmi2Terminate": "StepComplete or StepFailed",
+         "set": "Instantiated, InitializationMode or StepComplete",
+         "get": "InitializationMode, StepComplete, StepFailed, Terminated or Error"}
+INF = math.inf
+EMPTY = frozenset()
+
+# Units: SI base-unit exponents (FMI 2.0 BaseUnit: kg, m, s, A, K, mol, cd, rad), optional
+# factor, and display units (name -> factor: display value = factor * value).
+DEG = 180.0 / math.pi
+UNITS = {
+    "1": ({}, 1.0, {}),
+    "s": ({"s": 1}, 1.0, {}),
+    "1/s": ({"s": -1}, 1.0, {}),
+    "1/s2": ({"s": -2}, 1.0, {}),
+    "rad": ({"rad": 1}, 1.0, {"deg": DEG}),
+    "rad/s": ({"s": -1, "rad": 1}, 1.0, {"deg/s": DEG}),
+    "rad/s2": ({"s": -2, "rad": 1}, 1.0, {"deg/s2": DEG}),
+    "deg": ({"rad": 1}, math.pi / 180.0, {}),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0, {}),
+    "kg.m2": ({"kg": 1, "m": 2}, 1.0, {}),
+}
+DISPLAY = {"rad": "deg", "rad/s": "deg/s"}     # displayUnit of variables in these units
 
 
 class SwarmSlave(Fmi2Slave):
@@ -35,9 +102,58 @@ class SwarmSlave(Fmi2Slave):
         self.invalid = None          # str: why the parameters were refused
         self.initialized = False     # exitInitializationMode done
         self._deps = {}              # output vr -> list of input vrs it depends on (None = all)
+        self._units = {}             # Real vr -> unit
+        self._reals, self._inputs, self._params = set(), set(), set()
+        self._allow_inf = set()      # Real parameters that may be +inf
+        self._bounds = {}            # Integer parameter vr -> (min, max)
+        self.why = None              # the refusal that moved the instance to Error
+        self._enter(INSTANTIATED)
+
+    # ---- the state machine -----------------------------------------------------------------
+    def _enter(self, state):
+        self.state = state
+        self._stepping = state == STEP_COMPLETE                # the fast paths' one test
+        self._set_fast = self._inputs if state in SET_STATES else EMPTY
+
+    def _refuse(self, function, what, status=Fmi2Status.error):
+        """Log the one message of a refused call; fmi2Error moves to the Error state."""
+        self.log(f"{self.instance_name}: {function}: {what}", status)
+        if status == Fmi2Status.error and self.state != ERROR:
+            self.why = f"{function}: {what}"
+            self._enter(ERROR)
+
+    def _refuse_state(self, function, where, detail=""):
+        since = f" (since {self.why})" if self.state == ERROR and self.why else ""
+        self._refuse(function, f"{detail}not allowed in state {self.state}{since}: FMI 2.0 allows it "
+                               f"only in {where}")
+
+    def _name(self, vr):
+        var = self.vars.get(vr) if isinstance(vr, int) else None
+        return var.name if var is not None else f"value reference {vr}"
+
+    def _names(self, vrs):
+        names = [self._name(vr) for vr in vrs[:3]]
+        return ", ".join(names) + (f" and {len(vrs) - 3} more" if len(vrs) > 3 else "")
+
+    def _unknown(self, vr, kind):
+        var = self.vars.get(vr) if isinstance(vr, int) else None
+        if var is None:
+            return f"value reference {vr}: no such variable (this FMU has 0..{len(self.vars) - 1})"
+        a = lambda word: f"{'an' if word[0] in 'AEIOU' else 'a'} {word}"
+        return f"{var.name} (value reference {vr}) is {a(type(var).__name__)}, not {a(kind)}"
+
+    def _guard(self, function, body, fallback):
+        """Run body(); an exception is logged (fmi2Error) instead of reaching pythonfmu."""
+        try:
+            return body()
+        except Exception:
+            self._refuse(function, f"failed: {traceback.format_exc(limit=3)}")
+            return fallback
 
     # ---- declaring variables -------------------------------------------------------------
-    def _real(self, name, start, causality, description, variability=None, initial=None):
+    def _real(self, name, start, causality, description, unit, variability=None, initial=None):
+        if unit not in UNITS:
+            raise ValueError(f"{name}: unit {unit!r} is not one of {', '.join(UNITS)}")
         vr = len(self.vars)
         self.r.append(float(start))
         r = self.r
@@ -45,42 +161,56 @@ class SwarmSlave(Fmi2Slave):
         self.register_variable(Real(name, causality=causality, description=description,
                                     variability=variability, initial=initial,
                                     getter=lambda vr=vr: r[vr], setter=setter))
+        self._units[vr] = unit
+        self._reals.add(vr)
+        (self._inputs if causality == INPUT else self._params if causality == PARAM else set()).add(vr)
         return vr
 
-    def _many(self, name, starts, causality, description, **kw):
+    def _many(self, name, starts, causality, description, unit, **kw):
         if len(starts) == 1:
-            return self._real(name, starts[0], causality, description, **kw)
+            return self._real(name, starts[0], causality, description, unit, **kw)
         first = None
         for k, x in enumerate(starts):
-            vr = self._real(f"{name}[{k + 1}]", x, causality, f"{description} (component {k + 1})", **kw)
+            vr = self._real(f"{name}[{k + 1}]", x, causality, f"{description} (component {k + 1})", unit, **kw)
             first = vr if first is None else first
         return first
 
-    def param(self, name, starts, description):
-        """Fixed Real parameter(s); returns the first value reference."""
-        return self._many(name, starts, PARAM, description, variability=Fmi2Variability.fixed)
+    def param(self, name, starts, description, unit, allow_inf=False):
+        """Fixed Real parameter(s), finite (or +inf if allow_inf); returns the first value reference."""
+        first = self._many(name, starts, PARAM, description, unit, variability=Fmi2Variability.fixed)
+        if allow_inf:
+            self._allow_inf.update(range(first, first + len(starts)))
+        return first
 
-    def input(self, name, starts, description):
-        return self._many(name, starts, INPUT, description, variability=Fmi2Variability.continuous)
+    def input(self, name, starts, description, unit):
+        return self._many(name, starts, INPUT, description, unit, variability=Fmi2Variability.continuous)
 
-    def output(self, name, starts, description, depends_on=()):
-        first = self._many(name, starts, OUTPUT, description,
+    def output(self, name, starts, description, unit, depends_on=()):
+        first = self._many(name, starts, OUTPUT, description, unit,
                            variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
         for vr in range(first, first + len(starts)):
             self._deps[vr] = list(depends_on)
         return first
 
-    def int_param(self, name, start, description):
+    def int_param(self, name, start, description, lo, hi):
+        """Fixed Integer parameter in [lo, hi] (min/max in the XML)."""
         self.r.append(None)
         setattr(self, name, int(start))
         self.register_variable(Integer(name, causality=PARAM, variability=Fmi2Variability.fixed,
                                        description=description))
+        self._bounds[len(self.vars) - 1] = (lo, hi)
 
     def str_param(self, name, start, description):
         self.r.append(None)
         setattr(self, name, str(start))
         self.register_variable(String(name, causality=PARAM, variability=Fmi2Variability.fixed,
                                       description=description))
+
+    def bool_param(self, name, start, description):
+        self.r.append(None)
+        setattr(self, name, bool(start))
+        self.register_variable(Boolean(name, causality=PARAM, variability=Fmi2Variability.fixed,
+                                       description=description))
 
     def int_output(self, name, description):
         self.r.append(None)
@@ -97,54 +227,182 @@ class SwarmSlave(Fmi2Slave):
 
     # ---- fast value access ---------------------------------------------------------------
     def get_real(self, vrs):
-        if not self.initialized:
-            self._preview()
+        if not self._stepping or not self._reals.issuperset(vrs):
+            refused = self._get_refused(vrs)
+            if refused is not None:
+                return refused
         r = self.r
         return [r[vr] for vr in vrs]
+
+    def _get_refused(self, vrs, function="fmi2GetReal", kind=Real, fill=math.nan):
+        """None if the get may go ahead (previewing the outputs in Initialization Mode), else
+        the values to return (fill) after logging why not."""
+        if self.state not in GET_STATES:
+            self._refuse_state(function, WHERE["get"], f"{self._names(vrs)}: ")
+            return [fill] * len(vrs)
+        for vr in vrs:
+            if not isinstance(self.vars.get(vr) if isinstance(vr, int) else None, kind):
+                self._refuse(function, self._unknown(vr, kind.__name__))
+                return [fill] * len(vrs)
+        if self.state == INITIALIZATION_MODE:
+            self._preview()
+        return None
 
     def _preview(self):
         """In Initialization Mode, outputs follow the parameters and inputs set so far, so a
         master that exchanges initial values (libcosim, Ecos) sees consistent ones at t0."""
         try:
-            if not self.validate():
+            if not self._problems():
                 self.preview()
         except Exception:            # incomplete parameters: keep the start values
             pass
 
     def set_real(self, vrs, values):
+        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
+            return
         r = self.r
         for vr, v in zip(vrs, values):
             r[vr] = v
 
+    def _may_set(self, vrs, values, function="fmi2SetReal", kind=Real):
+        """True if every value may be set now (inputs and parameters, by the state machine);
+        else log the first reason why not and return False (the call then has no effect)."""
+        if self.state not in SET_STATES:
+            self._refuse_state(function, WHERE["set"], f"{self._names(vrs)}: ")
+            return False
+        for vr, v in zip(vrs, values):
+            var = self.vars.get(vr) if isinstance(vr, int) else None
+            if not isinstance(var, kind):
+                self._refuse(function, self._unknown(vr, kind.__name__))
+                return False
+            if var.causality == OUTPUT:
+                self._refuse(function, f"{var.name} is an output: only inputs and parameters can be set")
+                return False
+            if var.causality == PARAM:
+                if self.state == STEP_COMPLETE:
+                    self._refuse(function, f"{var.name} is a fixed parameter: it can be set only before "
+                                           f"fmi2ExitInitializationMode")
+                    return False
+                problem = self._value_problem(vr, v)
+                if problem:
+                    self._refuse(function, f"{var.name}: {problem}")
+                    return False
+        return True
+
+    def _value_problem(self, vr, v):
+        if vr in self._bounds:
+            lo, hi = self._bounds[vr]
+            return None if lo <= v <= hi else f"must be in [{lo}, {hi}], got {v}"
+        if vr in self._reals and not math.isfinite(v) and not (v == INF and vr in self._allow_inf):
+            return f"must be finite{' or +inf' if vr in self._allow_inf else ''}, got {v!r}"
+        return None
+
+    # ---- the other types: pythonfmu's getters/setters behind the same checks --------------------
+    def _get_other(self, vrs, function, kind, fill):
+        refused = self._get_refused(vrs, function, kind, fill)
+        if refused is not None:
+            return refused
+        cast = {Integer: int, Boolean: bool, String: str}[kind]
+        return self._guard(function, lambda: [cast(self.vars[vr].getter()) for vr in vrs], [fill] * len(vrs))
+
+    def _set_other(self, vrs, values, function, kind):
+        if self._may_set(vrs, values, function, kind):
+            for vr, v in zip(vrs, values):
+                self.vars[vr].setter(v)
+
+    def get_integer(self, vrs):
+        return self._get_other(vrs, "fmi2GetInteger", Integer, 0)
+
+    def get_boolean(self, vrs):
+        return self._get_other(vrs, "fmi2GetBoolean", Boolean, False)
+
+    def get_string(self, vrs):
+        return self._get_other(vrs, "fmi2GetString", String, "")
+
+    def set_integer(self, vrs, values):
+        self._set_other(vrs, values, "fmi2SetInteger", Integer)
+
+    def set_boolean(self, vrs, values):
+        self._set_other(vrs, values, "fmi2SetBoolean", Boolean)
+
+    def set_string(self, vrs, values):
+        self._set_other(vrs, values, "fmi2SetString", String)
+
     # ---- FMI life cycle, guarded -----------------------------------------------------------
-    def exit_initialization_mode(self):
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self.state != INSTANTIATED:
+            return self._refuse_state("fmi2SetupExperiment", WHERE["fmi2SetupExperiment"])
+        if not math.isfinite(start_time):
+            return self._refuse("fmi2SetupExperiment", f"startTime: must be finite, got {start_time!r}")
+        self._guard("fmi2SetupExperiment", lambda: self.experiment(start_time, stop_time, tolerance), None)
+
+    def enter_initialization_mode(self):
+        if self.state != INSTANTIATED:
+            return self._refuse_state("fmi2EnterInitializationMode", WHERE["fmi2EnterInitializationMode"])
+        self._enter(INITIALIZATION_MODE)
+
+    def _problems(self):
+        """Every parameter problem: the generic ones (finite Reals, Integer bounds), then the
+        model's validate() (skipped if it fails on values already reported)."""
+        problems = []
+        for vr, var in self.vars.items():
+            if var.causality == PARAM and (vr in self._reals or vr in self._bounds):
+                problem = self._value_problem(vr, self.r[vr] if vr in self._reals else var.getter())
+                if problem:
+                    problems.append(f"{var.name}: {problem}")
         try:
-            problems = self.validate()
+            problems += self.validate()
+        except Exception:
+            if not problems:
+                raise
+        return problems
+
+    def exit_initialization_mode(self):
+        function = "fmi2ExitInitializationMode"
+        if self.state != INITIALIZATION_MODE:
+            return self._refuse_state(function, WHERE[function])
+        try:
+            problems = self._problems()
             if problems:
                 self.invalid = "; ".join(problems)
-                for p in problems:
-                    self.log(f"{self.instance_name}: invalid parameter: {p}", Fmi2Status.error)
-                return
+                return self._refuse(function, f"invalid parameters: {self.invalid}")
             self.initialize()
             self.initialized = True
+            self._enter(STEP_COMPLETE)
         except Exception:            # never let an exception reach pythonfmu (fmi2Fatal)
             self.invalid = traceback.format_exc(limit=3)
-            self.log(f"{self.instance_name}: initialization failed: {self.invalid}", Fmi2Status.error)
+            self._refuse(function, f"initialization failed: {self.invalid}")
 
     def do_step(self, current_time, step_size):
-        if self.invalid is not None:
-            self.log(f"{self.instance_name}: refusing to step: {self.invalid}", Fmi2Status.error)
-            return False
+        if not self._stepping or not 0.0 < step_size < INF or not -INF < current_time < INF:
+            return self._step_refused(current_time, step_size)
         try:
-            return self.step(current_time, step_size) is not False
+            ok = self.step(current_time, step_size) is not False
         except Exception:
-            self.log(f"{self.instance_name}: doStep at t={current_time!r} failed: "
-                     f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
+            self._refuse("fmi2DoStep", f"the step from t={current_time!r} failed: {traceback.format_exc(limit=3)}")
             return False
+        if not ok and self.state == STEP_COMPLETE:      # the model logged why (fmi2Discard)
+            self._enter(STEP_FAILED)
+        return ok
+
+    def _step_refused(self, t, h):
+        if not self._stepping:
+            self._refuse_state("fmi2DoStep", WHERE["fmi2DoStep"])
+        elif not 0.0 < h < INF:
+            self._refuse("fmi2DoStep", f"communicationStepSize: must be finite and > 0, got {h!r}")
+        else:
+            self._refuse("fmi2DoStep", f"currentCommunicationPoint: must be finite, got {t!r}")
+        return False
+
+    def terminate(self):
+        if self.state not in (STEP_COMPLETE, STEP_FAILED):
+            return self._refuse_state("fmi2Terminate", WHERE["fmi2Terminate"])
+        self._enter(TERMINATED)
 
     # ---- whole-state save/restore ------------------------------------------------------------
     def _get_fmu_state(self):
-        state = {"r": list(self.r), "invalid": self.invalid}
+        state = {"r": list(self.r), "invalid": self.invalid, "fmi_state": self.state,
+                 "initialized": self.initialized, "why": self.why}
         for name in self.state_attrs:
             v = getattr(self, name)
             state[name] = list(v) if isinstance(v, tuple) else v
@@ -153,14 +411,44 @@ class SwarmSlave(Fmi2Slave):
     def _set_fmu_state(self, state):
         self.r[:] = state["r"]
         self.invalid = state["invalid"]
+        self.initialized = state.get("initialized", self.initialized)
+        self.why = state.get("why")
+        self._enter(STATES.get(state.get("fmi_state"), self.state))
         for name in self.state_attrs:
             v = state[name]
             setattr(self, name, tuple(v) if isinstance(v, list) else v)
 
-    # ---- model description: declare output dependencies ------------------------------------
+    # ---- model description: units, Integer bounds, output dependencies ---------------------------
     def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
+        state = self.state
+        self._enter(DESCRIBING)      # pythonfmu reads every start value through get_*
+        try:
+            root = super().to_xml(model_options)
+        finally:
+            self._enter(state)
         index = {vr: i + 1 for i, vr in enumerate(self.vars)}      # 1-based ScalarVariable index
+        used = sorted(set(self._units.values()))
+        units = Element("UnitDefinitions")
+        for name in used:
+            base, factor, displays = UNITS[name]
+            unit = SubElement(units, "Unit", {"name": name})
+            attrib = {k: str(v) for k, v in base.items()}
+            if factor != 1.0:
+                attrib["factor"] = repr(factor)
+            SubElement(unit, "BaseUnit", attrib)
+            for display, f in displays.items():
+                SubElement(unit, "DisplayUnit", {"name": display, "factor": repr(f)})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        for vr, sv in zip(self.vars, root.find("ModelVariables")):
+            node = sv[0]
+            if vr in self._units:
+                unit = self._units[vr]
+                node.set("unit", unit)
+                if unit in DISPLAY:
+                    node.set("displayUnit", DISPLAY[unit])
+            elif vr in self._bounds:
+                node.set("min", str(self._bounds[vr][0]))
+                node.set("max", str(self._bounds[vr][1]))
         outputs = root.find("ModelStructure/Outputs")
         if outputs is not None:
             for node in outputs.findall("Unknown"):
@@ -175,6 +463,9 @@ class SwarmSlave(Fmi2Slave):
     # ---- to implement --------------------------------------------------------------------------
     def validate(self):
         return []
+
+    def experiment(self, start_time, stop_time, tolerance):
+        """fmi2SetupExperiment, once in Instantiated (start_time finite)."""
 
     def initialize(self):
         pass

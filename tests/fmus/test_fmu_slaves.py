@@ -13,6 +13,9 @@ J = ((10.0, 0.0, 4.0), (0.0, 15.0, 0.0), (4.0, 0.0, 20.0))
 
 
 def set_named(slave, values):
+    """The FMI sequence up to Initialization Mode, then the values through the variables' setters."""
+    slave.setup_experiment(0.0)
+    slave.enter_initialization_mode()
     by_name = {v.name: v for v in slave.vars.values()}
     for name, x in values.items():
         by_name[name].setter(x)
