@@ -109,8 +109,8 @@ class SatelliteDynamics(SwarmSlave):
         self.shadow_switches += sw
         sig, om = self.sigma, self.omega
         if not math.isfinite(sig[0] + sig[1] + sig[2] + om[0] + om[1] + om[2]):
-            self.log(f"{self.instance_name}: the state became non-finite in the step from t={t!r} s "
-                     f"(sigma={sig}, omega={om}); the motion diverged", Fmi2Status.discard)
+            self.log(f"{self.instance_name}: fmi2DoStep: sigma_BN, omega_BN_B: the state became non-finite in the "
+                     f"step from t={t!r} s (sigma={sig}, omega={om}); the motion diverged", Fmi2Status.discard)
             return False
         self.t_next = t + h
         self._publish()

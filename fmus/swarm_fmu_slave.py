@@ -88,6 +88,11 @@ UNITS = {
 DISPLAY = {"rad": "deg", "rad/s": "deg/s"}     # displayUnit of variables in these units
 
 
+def _unsigned(vr):
+    """pythonfmu passes an fmi2ValueReference >= 2^31 as a negative int."""
+    return vr + 2 ** 32 if isinstance(vr, int) and vr < 0 else vr
+
+
 class SwarmSlave(Fmi2Slave):
     """Base class: subclasses declare variables with `param`/`input`/`output` and implement
     `validate()` -> list of problems, `initialize()`, `step(t, h)` and `state_attrs`."""
@@ -129,7 +134,7 @@ class SwarmSlave(Fmi2Slave):
 
     def _name(self, vr):
         var = self.vars.get(vr) if isinstance(vr, int) else None
-        return var.name if var is not None else f"value reference {vr}"
+        return var.name if var is not None else f"value reference {_unsigned(vr)}"
 
     def _names(self, vrs):
         names = [self._name(vr) for vr in vrs[:3]]
@@ -138,7 +143,7 @@ class SwarmSlave(Fmi2Slave):
     def _unknown(self, vr, kind):
         var = self.vars.get(vr) if isinstance(vr, int) else None
         if var is None:
-            return f"value reference {vr}: no such variable (this FMU has 0..{len(self.vars) - 1})"
+            return f"value reference {_unsigned(vr)}: no such variable (this FMU has 0..{len(self.vars) - 1})"
         a = lambda word: f"{'an' if word[0] in 'AEIOU' else 'a'} {word}"
         return f"{var.name} (value reference {vr}) is {a(type(var).__name__)}, not {a(kind)}"
 
