@@ -2,9 +2,10 @@
 
     python docs/fmu_variables_table.py [FMU_DIR]      (default fmus/build; build with `swarm-fmu build`)
 
-Vector components `x[1]`..`x[n]` are one row `x[1..n]`. The unit is the last comma-separated
-part of the variable's description (how the FMU scripts write it; "1" = dimensionless).
-docs/other-tools.md holds this output between its `variables` markers; a test keeps it current.
+Vector components `x[1]`..`x[n]` are one row `x[1..n]`. The unit is the Real's declared `unit`
+(defined in the modelDescription's UnitDefinitions; "1" = dimensionless); FMI 2.0 gives Integer,
+Boolean and String variables none ("–"). docs/other-tools.md and README.md hold this output
+between their `variables` markers; a test keeps them current.
 """
 import re
 import sys
@@ -24,10 +25,8 @@ def variables(fmu: Path) -> list[dict]:
     for sv in root.iter("ScalarVariable"):
         name = sv.get("name")
         kind = next(t for t in TYPES if sv.find(t) is not None)
-        text = re.sub(r" \(component \d+\)$", "", sv.get("description", ""))
-        head, _, unit = text.rpartition(", ")
-        if not head or " " in unit:
-            head, unit = text, ""
+        head = re.sub(r" \(component \d+\)$", "", sv.get("description", ""))
+        unit = sv.find(kind).get("unit", "")
         base, index = re.fullmatch(r"(.*?)(?:\[(\d+)\])?", name).groups()
         if index and int(index) > 1 and rows and rows[-1]["base"] == base:
             rows[-1]["n"] = int(index)
