@@ -165,12 +165,12 @@ static int try_libpython(const char *cand, char *tried, size_t n, void **handle)
     size_t used = strlen(tried);
     void *h = dlopen(cand, RTLD_NOW | RTLD_GLOBAL);
     if (!h) {
-        snprintf(tried + used, n - used, "\n  %s: %s", cand, dlerror());
+        snprintf(tried + used, n - used, "%s %s (%s)", used ? ";" : "", cand, dlerror());
         return 0;
     }
     char got[64];
     if (!version_ok((const char *(*)(void))dlsym(h, "Py_GetVersion"), got, sizeof got)) {
-        snprintf(tried + used, n - used, "\n  %s: Python %s, not " PYVER, cand, got);
+        snprintf(tried + used, n - used, "%s %s (Python %s, not " PYVER ")", used ? ";" : "", cand, got);
         dlclose(h);
         return 0;
     }
@@ -228,7 +228,7 @@ static int load_python(const char *resources, char *err, size_t n)
             try_libpython(names[i], tried, sizeof tried, &h);
     }
     if (!h) {
-        snprintf(err, n, "swarm-fmu: no CPython " PYVER " shared library (libpython" PYVER ".so.1.0) could be loaded; tried:%s\n"
+        snprintf(err, n, "swarm-fmu: no CPython " PYVER " shared library (libpython" PYVER ".so.1.0) could be loaded; tried:%s. "
                  "Install a CPython " PYVER " with a shared libpython (Debian/Ubuntu: apt install libpython" PYVER "), "
                  "or set " ENV_LIBPYTHON "=/path/to/libpython" PYVER ".so.1.0.", tried);
         return 0;
