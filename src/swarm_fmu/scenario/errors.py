@@ -3,6 +3,45 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+MAX_SHOWN = 60           #: longest user value echoed in a message, characters
+MAX_MESSAGE = 400        #: longest message printed, characters
+
+
+def escape(text: str) -> str:
+    """``text`` with every character that is not printable ASCII written as an escape
+    (``simul\\u0430tion``): invisible and lookalike characters cannot hide in a message."""
+    if text.isascii() and text.isprintable():
+        return text
+    out = []
+    for ch in text:
+        o = ord(ch)
+        if 32 <= o < 127:
+            out.append(ch)
+        elif o < 256:
+            out.append(f"\\x{o:02x}")
+        elif o < 0x10000:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(f"\\U{o:08x}")
+    return "".join(out)
+
+
+def show(value, limit: int = MAX_SHOWN) -> str:
+    """A user-supplied string for a message: quoted, escaped, and cut to ``limit`` characters
+    (a 10,000-digit literal is not echoed in full)."""
+    text = value if isinstance(value, str) else str(value)
+    if len(text) > limit:
+        text = f"{text[:limit - 20]}...{text[-12:]}' ({len(text)} characters)"
+        return "'" + escape(text)
+    return repr(text) if text.isascii() else "'" + escape(text).replace("'", "\\'") + "'"
+
+
+def _clip(text: str) -> str:
+    text = escape(text)
+    if len(text) > MAX_MESSAGE:
+        text = f"{text[:MAX_MESSAGE - 100]} ... {text[-80:]}"
+    return text
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -22,9 +61,9 @@ class Problem:
     expected: str | None = None
 
     def __str__(self) -> str:
-        path = f" {self.key_path}:" if self.key_path else ""
-        expected = f" (expected {self.expected})" if self.expected else ""
-        return f"{self.file}:{self.line}:{self.column}:{path} {self.message}{expected}"
+        path = f" {_clip(self.key_path)}:" if self.key_path else ""
+        expected = f" (expected {_clip(self.expected)})" if self.expected else ""
+        return f"{escape(self.file)}:{self.line}:{self.column}:{path} {_clip(self.message)}{expected}"
 
 
 class ScenarioError(ValueError):
