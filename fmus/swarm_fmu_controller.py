@@ -105,7 +105,7 @@ class AttitudeController(SwarmSlave):
         self.fresh = False
 
     def get_real(self, vrs):
-        if not self._stepping or not self._reals.issuperset(vrs):
+        if not (self._stepping and self._not_real.isdisjoint(vrs)):
             refused = self._get_refused(vrs)     # also: the preview in Initialization Mode
             if refused is not None:
                 return refused
@@ -116,7 +116,10 @@ class AttitudeController(SwarmSlave):
                 self._refuse("fmi2GetReal", f"{self._names(vrs)}: evaluating the law failed: {e!r}")
                 return [float("nan")] * len(vrs)
         r = self.r
-        return [r[vr] for vr in vrs]
+        try:
+            return [r[vr] for vr in vrs]
+        except IndexError:                       # a value reference beyond the last variable
+            return self._get_refused(vrs)
 
     def _evaluate(self):
         r = self.r

@@ -156,7 +156,7 @@ class SwarmNetwork(SwarmSlave):
         self.fresh = False
 
     def get_real(self, vrs):
-        if not self._stepping or not self._reals.issuperset(vrs):
+        if not (self._stepping and self._not_real.isdisjoint(vrs)):
             refused = self._get_refused(vrs)
             if refused is not None:
                 return refused
@@ -168,7 +168,10 @@ class SwarmNetwork(SwarmSlave):
                 self._refuse("fmi2GetReal", f"{self._names(vrs)}: {self.invalid}")
                 return [float("nan")] * len(vrs)
         r = self.r
-        return [r[vr] for vr in vrs]
+        try:
+            return [r[vr] for vr in vrs]
+        except IndexError:            # a value reference beyond the last variable
+            return self._get_refused(vrs)
 
     def step(self, t, h):
         k = round(t / self.h)

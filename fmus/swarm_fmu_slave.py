@@ -119,6 +119,9 @@ class SwarmSlave(Fmi2Slave):
         self.state = state
         self._stepping = state == STEP_COMPLETE                # the fast paths' one test
         self._set_fast = self._inputs if state in SET_STATES else EMPTY
+        if self._stepping:           # what a fast getReal must not see: other types, negative vrs
+            n = len(self.vars)
+            self._not_real = frozenset(set(range(-n, n)) - self._reals)
 
     def _refuse(self, function, what, status=Fmi2Status.error):
         """Log the one message of a refused call; fmi2Error moves to the Error state."""
@@ -232,10 +235,15 @@ class SwarmSlave(Fmi2Slave):
 
     # ---- fast value access ---------------------------------------------------------------
     def get_real(self, vrs):
-        if not self._stepping or not self._reals.issuperset(vrs):
-            refused = self._get_refused(vrs)
-            if refused is not None:
-                return refused
+        if self._stepping and self._not_real.isdisjoint(vrs):
+            r = self.r
+            try:
+                return [r[vr] for vr in vrs]
+            except IndexError:       # a value reference beyond the last variable
+                pass
+        return self._get_refused(vrs) or self._read(vrs)
+
+    def _read(self, vrs):
         r = self.r
         return [r[vr] for vr in vrs]
 
@@ -379,7 +387,9 @@ class SwarmSlave(Fmi2Slave):
             self._refuse(function, f"initialization failed: {self.invalid}")
 
     def do_step(self, current_time, step_size):
-        if not self._stepping or not 0.0 < step_size < INF or not -INF < current_time < INF:
+        # x - x == 0.0 exactly when x is finite
+        if not (self._stepping and step_size > 0.0 and step_size - step_size == 0.0
+                and current_time - current_time == 0.0):
             return self._step_refused(current_time, step_size)
         try:
             ok = self.step(current_time, step_size) is not False
