@@ -26,13 +26,19 @@ def escape(text: str) -> str:
     return "".join(out)
 
 
+def clip(text: str, limit: int = MAX_SHOWN) -> str:
+    """``text`` cut to about ``limit`` characters, saying how long it was."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:max(limit - 20, 10)]}...{text[-12:]} ({len(text)} characters)"
+
+
 def show(value, limit: int = MAX_SHOWN) -> str:
     """A user-supplied string for a message: quoted, escaped, and cut to ``limit`` characters
     (a 10,000-digit literal is not echoed in full)."""
     text = value if isinstance(value, str) else str(value)
     if len(text) > limit:
-        text = f"{text[:limit - 20]}...{text[-12:]}' ({len(text)} characters)"
-        return "'" + escape(text)
+        return f"'{escape(text[:max(limit - 20, 10)])}...{escape(text[-12:])}' ({len(text)} characters)"
     return repr(text) if text.isascii() else "'" + escape(text).replace("'", "\\'") + "'"
 
 

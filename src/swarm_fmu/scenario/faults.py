@@ -2,7 +2,7 @@
 
 Network faults (drop-outs, packet loss, delay jitter, silent senders) are resolved to the
 scenario's link list, in its order; satellite faults (actuator failure, torque bias) to
-satellite indices. The semantics live where they act: ``swarm_fmu.network_faults`` and the
+satellite indices. The semantics live where they act: ``swarm_fmu.network.faults`` and the
 dynamics FMU (``fmus/swarm_fmu_dynamics.py``, mirrored by the direct engine).
 """
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..core.grid import first_step_at_or_after
 from .fields import Checker, Field, describe
 from .model import Vector3
 from .yaml_lines import BAD
@@ -80,11 +81,11 @@ class Faults:
 
 def fail_time_parameter(act: Actuator | None, h: float) -> float:
     """``actuator_fail_time`` for the dynamics FMU (and the direct engine): the midpoint
-    (k - 1/2) h before the first grid step t_k = k h >= fail_time (within 1e-9 h), so that
+    (k - 1/2) h before the first grid step t_k = k h >= fail_time (core/grid.py), so that
     rounding in t_k cannot move the failure by a step; 1e300 = never."""
     if act is None or not act.fails:
         return 1e300
-    return (max(0, math.ceil(act.fail_time / h - 1e-9)) - 0.5) * h
+    return (first_step_at_or_after(act.fail_time, h) - 0.5) * h
 
 
 def _entries(ck: Checker, f: Field | None, keys, required=()) -> list[Field]:

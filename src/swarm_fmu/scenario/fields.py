@@ -12,9 +12,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable
 
-from .errors import Problem
+from .errors import Problem, clip, show
 from .expressions import ExpressionError, compile_expression
-from .yaml_lines import BAD, Pos, PosDict, PosList
+from .yaml_lines import BAD, Implicit, Pos, PosDict, PosList
 
 
 @dataclass(frozen=True)
@@ -55,15 +55,30 @@ def describe(value) -> str:
         return "null"
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
-    if isinstance(value, (int, float)):
+    if isinstance(value, int):
+        return f"number {clip(str(value), 40)}" if value.bit_length() < 4000 else \
+            f"number of {value.bit_length()} bits"
+    if isinstance(value, float):
         return f"number {value!r}"
+    if isinstance(value, Implicit):
+        return f"{value.kind} {show(value, 40)}"
     if isinstance(value, str):
-        return f"string {value[:40]!r}"
+        return f"string {show(value, 40)}"
     if isinstance(value, dict):
         return "a mapping"
     if isinstance(value, list):
         return f"a list of {len(value)}"
     return type(value).__name__
+
+
+def implicit_hint(value) -> str | None:
+    """What to write instead of a YAML 1.1 date, timestamp, base-60 or octal number."""
+    if not isinstance(value, Implicit):
+        return None
+    if "date" in value.kind or "timestamp" in value.kind:
+        return "a number or an expression (a date or time is not a number)"
+    return (f"a number written in decimal (YAML 1.1 would read {value!s} in base"
+            f" {'60' if 'base-60' in value.kind else '8'}; quote it for an expression)")
 
 
 def suggest(word: str, candidates) -> str:
@@ -119,7 +134,7 @@ class Checker:
         for key in f.value:
             if key not in allowed:
                 hint = suggest(key, allowed)
-                self.add(f.child(key), f"unknown key {key!r}{hint}",
+                self.add(f.child(key), f"unknown key {show(key)}{hint}",
                          expected="one of " + ", ".join(allowed))
         for key in required:
             if key not in f.value:
@@ -139,14 +154,14 @@ class Checker:
         if f is None or f.value is BAD:
             return None
         v = f.value
-        if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-            self.add(f, f"got {describe(v)}", expected=expected or "a number")
+        if isinstance(v, bool) or not isinstance(v, (int, float, str)) or isinstance(v, Implicit):
+            self.add(f, f"got {describe(v)}", expected=expected or implicit_hint(v) or "a number")
             return None
         if isinstance(v, str):
             try:
                 e = compile_expression(v)
                 if e.uses_t or e.names:
-                    self.add(f, f"{v!r} must be a constant (it depends on t)", expected=expected or "a number")
+                    self.add(f, f"{show(v)} must be a constant (it depends on t)", expected=expected or "a number")
                     return None
                 x = e.value()
             except ExpressionError as exc:
@@ -188,7 +203,7 @@ class Checker:
             self.add(f, f"got {describe(f.value)}", expected=expected or "a string")
             return None
         if pattern is not None and not pattern.fullmatch(f.value):
-            self.add(f, f"{f.value[:60]!r} is not allowed", expected=expected)
+            self.add(f, f"{show(f.value)} is not allowed", expected=expected)
             return None
         return f.value
 

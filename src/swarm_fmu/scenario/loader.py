@@ -7,6 +7,7 @@ else, listing every problem found (file:line:col: key.path: message).
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Iterable
@@ -23,11 +24,19 @@ from .yaml_lines import BAD, MAX_BYTES, Pos, PosDict, parse_yaml, plain
 MAX_EXTENDS = 16  #: longest chain of `extends`
 
 
-def _read(path: Path, shown: str, where: Pos | None, key_path: str) -> tuple[str | None, list[Problem]]:
-    at = where or Pos(shown, 1, 1)
+def _utf8_error_at(data: bytes, start: int) -> tuple[int, int]:
+    """1-based (line, column in characters) of the byte ``start`` of ``data``."""
+    line_start = data.rfind(b"\n", 0, start) + 1
+    column = len(data[line_start:start].decode("utf-8", "replace"))
+    if data.startswith(b"\xef\xbb\xbf") and line_start == 0:
+        column -= 1                     # the BOM is not a column
+    return data.count(b"\n", 0, start) + 1, column + 1
 
-    def fail(message):
-        return None, [Problem(at.file, at.line, at.column, key_path, message)]
+
+def _read(path: Path, shown: str) -> tuple[str | None, Problem | None]:
+    """The text of ``path``, or None and the problem (located in ``path`` where it has a place)."""
+    def fail(message, line=1, column=1):
+        return None, Problem(shown, line, column, "", message)
 
     try:
         with open(path, "rb") as fh:
@@ -37,17 +46,54 @@ def _read(path: Path, shown: str, where: Pos | None, key_path: str) -> tuple[str
     if len(data) > MAX_BYTES:
         return fail(f"{shown} is larger than {MAX_BYTES} bytes")
     try:
-        return data.decode("utf-8-sig"), []
+        return data.decode("utf-8-sig"), None
     except UnicodeDecodeError as exc:
-        return fail(f"{shown} is not UTF-8 text (byte {exc.start})")
+        line, column = _utf8_error_at(data, exc.start)
+        return fail(f"{shown} is not UTF-8 text (byte 0x{data[exc.start]:02x} at line {line},"
+                    f" column {column})", line, column)
+
+
+def _not_a_scenario(doc) -> str | None:
+    """Why a parsed ``extends`` target is not a scenario at all (None if it may be one)."""
+    if doc is None:
+        return "it is empty"
+    if not isinstance(doc, PosDict):
+        return "it is not a YAML mapping"
+    from .validate import TOP_KEYS
+    if doc and not any(k in TOP_KEYS for k in doc):
+        return "none of its keys is a scenario key"
+    return None
 
 
 def _load_doc(path: Path, shown: str, chain: tuple, where: Pos | None = None):
-    """``(document, text, problems)`` for ``path`` with its ``extends`` chain merged in."""
-    text, problems = _read(path, shown, where, "extends" if where else "")
-    if text is None:
-        return None, None, problems
+    """``(document, text, problems)`` for ``path`` with its ``extends`` chain merged in.
+
+    ``where`` is the `extends` line that named ``path`` (None for the file given). A target
+    that cannot be read or is not a scenario at all (e.g. /etc/passwd) is reported there, in
+    one problem that says why and where in the target, without echoing the target's text.
+    """
+    text, failure = _read(path, shown)
+
+    def at_extends(why):
+        return None, None, [Problem(where.file, where.line, where.column, "extends",
+                                    f"{shown} is not a scenario: {why}",
+                                    "a scenario file (a YAML mapping of scenario keys)")]
+
+    if failure is not None:
+        if where is None:
+            return None, None, [failure]
+        if failure.message.startswith("cannot read"):
+            return None, None, [Problem(where.file, where.line, where.column, "extends", failure.message)]
+        return at_extends(failure.message.replace(f"{shown} is ", "it is ", 1))
     doc, problems = parse_yaml(text, shown)
+    if where is not None:
+        fatal = doc is None and problems
+        why = _not_a_scenario(doc) if not fatal else None
+        if fatal or why:
+            if fatal:   # messages of the YAML layer quote no text of the file
+                p = problems[-1]
+                why = f"at {p.file}:{p.line}:{p.column}: {p.message}"
+            return at_extends(why)
     if doc is None or doc is BAD or not isinstance(doc, PosDict):
         if not problems:
             got = "an empty file" if doc is None else "not a mapping"
@@ -100,7 +146,7 @@ def _load(path, overrides: Iterable[str]) -> Scenario:
     root = Field(doc, Pos(shown, 1, 1), "")
     try:
         scenario = build_scenario(doc, root, source_path=os.path.abspath(path), source_text=text,
-                                  overrides=tuple(overrides), effective_text=_effective_text(doc))
+                                  overrides=tuple(overrides))
     except ScenarioError as exc:
         problems += exc.problems
         if not problems:  # pragma: no cover - a validation gap, but never a silent failure
@@ -108,7 +154,8 @@ def _load(path, overrides: Iterable[str]) -> Scenario:
         raise ScenarioError(problems) from None
     if problems:
         raise ScenarioError(problems)
-    return scenario
+    # only now, for a valid document (whose size after alias expansion was checked)
+    return dataclasses.replace(scenario, effective_text=_effective_text(doc))
 
 
 def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
@@ -123,6 +170,10 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
         return _load(path, overrides)
     except ScenarioError:
         raise
+    except (MemoryError, RecursionError) as exc:  # a limit this loader lacks: say so, not "internal error"
+        what = "memory" if isinstance(exc, MemoryError) else "stack"
+        raise ScenarioError([Problem(str(path), 1, 1, "", f"the scenario is too large to check (out of {what}"
+                                     " while loading); see the limits in docs/scenario-format.md")]) from None
     except Exception as exc:  # noqa: BLE001 - a bug must still surface as a located problem
         raise ScenarioError([Problem(str(path), 1, 1, "", "internal error while loading the scenario:"
                                      f" {type(exc).__name__}: {exc}")]) from exc

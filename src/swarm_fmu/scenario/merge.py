@@ -5,7 +5,7 @@ later points at the file (or the ``--set`` argument) the value came from.
 """
 from __future__ import annotations
 
-from .errors import Problem
+from .errors import Problem, show
 from .yaml_lines import BAD, Pos, PosDict, PosList, parse_yaml
 
 OVERRIDE_FILE = "--set"
@@ -66,7 +66,7 @@ def apply_override(doc: PosDict, text: str, number: int) -> list[Problem]:
     here = Pos(OVERRIDE_FILE, number, 1)
 
     def problem(message, path="", expected=None):
-        return [Problem(here.file, here.line, here.column, path, f"{message} in {text!r}", expected)]
+        return [Problem(here.file, here.line, here.column, path, f"{message} in {show(text, 80)}", expected)]
 
     if not isinstance(text, str) or "=" not in text:
         return problem("an override must look like PATH=VALUE", expected="e.g. simulation.t_end=20")
@@ -100,7 +100,7 @@ def apply_override(doc: PosDict, text: str, number: int) -> list[Problem]:
         elif isinstance(node, PosList):
             k = _find_item(node, seg)
             if k is None:
-                return problem(f"no list item named or numbered {seg!r}", so_far,
+                return problem(f"no list item named or numbered {show(seg)}", so_far,
                                expected=f"a name or an index below {len(node)}")
             if last:
                 node[k] = value

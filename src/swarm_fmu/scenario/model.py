@@ -150,8 +150,9 @@ class Simulation:
         return int(round(self.t_end / self.h))
 
     def times(self) -> np.ndarray:
-        """The communication grid 0, h, ..., t_end (n_steps + 1 points)."""
-        return np.arange(self.n_steps + 1) * self.h
+        """The communication grid 0, h, ..., t_end (n_steps + 1 points; swarm_fmu.grid)."""
+        from ..grid import times
+        return times(self.n_steps, self.h)
 
 
 @dataclass(frozen=True)

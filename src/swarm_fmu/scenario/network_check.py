@@ -15,10 +15,10 @@ from types import MappingProxyType
 import numpy as np
 
 from .expressions import ExpressionError, compile_definitions, compile_expression
-from .fields import Checker, Field, describe, lookup
+from .fields import Checker, Field, describe, implicit_hint, lookup
 from .generate import random_pairs
 from .model import Link, Network, Simulation
-from .yaml_lines import BAD
+from .yaml_lines import BAD, Implicit
 
 NET_KEYS = ("definitions", "link_defaults", "links", "topology")
 EXPR_KEYS = ("delay", "k_i", "k_j", "k_s")
@@ -47,8 +47,8 @@ def _source(ck: Checker, f: Field) -> str | None:
     v = f.value
     if v is BAD:
         return None
-    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-        ck.add(f, f"got {describe(v)}", expected="a number or an expression")
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)) or isinstance(v, Implicit):
+        ck.add(f, f"got {describe(v)}", expected=implicit_hint(v) or "a number or an expression")
         return None
     return v if isinstance(v, str) else str(v) if isinstance(v, int) else repr(float(v))
 

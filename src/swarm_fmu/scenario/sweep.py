@@ -1,7 +1,7 @@
 """The `sweep` section: a grid and/or Monte Carlo dispersions over a scenario.
 
 Parsed into a frozen :class:`Sweep` (``Scenario.sweep``); the runs themselves are planned by
-``swarm_fmu_runner.sweep_plan`` as lists of ``--set`` overrides of this very file, so every
+``swarm_fmu_runner.sweep.plan`` as lists of ``--set`` overrides of this very file, so every
 run is an ordinary, validated scenario. Format: docs/scenario-format.md, "Sweeps".
 
     sweep:

@@ -120,9 +120,15 @@ def test_bad_extends(write, only_problem, value, fragment):
 
 
 def test_problems_in_the_base_file_are_reported(write, problems_of):
+    # a base that is not even YAML is reported at the `extends` line, naming where in the base
     write("name: [unclosed\n", "base.yaml")
     p = problems_of(write("extends: base.yaml\nname: x\n"))[0]
-    assert p.file.endswith("base.yaml") and "YAML syntax error" in p.message
+    assert p.file.endswith("s.yaml") and (p.line, p.key_path) == (1, "extends")
+    assert "base.yaml:2:1: YAML syntax error" in p.message
+    # a base that is a scenario with mistakes is reported in the base
+    write("name: x\nsimulation: {t_end: -1}\n", "base.yaml")
+    probs = problems_of(write("extends: base.yaml\nname: x\n"))
+    assert any(q.file.endswith("base.yaml") and q.key_path == "simulation.t_end" for q in probs)
 
 
 # --- --set ------------------------------------------------------------------------------

@@ -147,13 +147,14 @@ def test_file_too_large_refused_before_parsing(write, only_problem):
 @pytest.mark.parametrize("content, fragment", [
     (b"", "is an empty file"), (b"# just a comment\n", "is an empty file"),
     (b"- a\n- b\n", "is not a mapping"), (b"hello", "is not a mapping"),
-    (b"a: \xff\xfe\n", "not UTF-8"),
+    (b"name: x\na: \xff\xfe\n", "not UTF-8"),
 ])
 def test_top_level_must_be_a_mapping_of_utf8(tmp_path, only_problem, content, fragment):
     path = tmp_path / "s.yaml"
     path.write_bytes(content)
     p = only_problem(path)
-    assert fragment in p.message and (p.line, p.column) == (1, 1)
+    # a bad byte is located: line 2, column 4 (1-based, in characters)
+    assert fragment in p.message and (p.line, p.column) == ((2, 4) if b"\xff" in content else (1, 1))
 
 
 def test_bom_is_accepted(paper_text, tmp_path):
