@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Callable, Mapping
 import numpy as np
 
 from ._expr_nodes import (BINOPS, CMPOPS, CONSTANTS, FUNCTIONS, MAX_CONST_EXPONENT, MAX_DEPTH,
-                          MAX_LENGTH, NO_LOCALS, ExpressionError, Node, combine, const_node,
-                          op_symbol, refusal, truth)
+                          MAX_EXPANDED, MAX_EXPANDED_DEPTH, MAX_LENGTH, ExpressionError, Frame, Node,
+                          combine, const_node, op_symbol, refusal, truth, use_site)
 
 if TYPE_CHECKING:
     from .expressions import Expression
@@ -25,6 +25,35 @@ class Compiler:
         self.source, self.offset = source, offset
         self.definitions, self.local_names = definitions, local_names
         self.resolve_def = resolve_def
+        # the size of the tree with definitions expanded, each once per grid (see `cost`)
+        self.ops = 0                 # nodes of this tree, plus the full cost of every call d(x)
+        self.direct: dict[str, int] = {}       # uses d (at t) in this tree, by name
+        self.closure: dict[str, "Expression"] = {}   # every definition evaluated at this grid
+        self.closure_cost = 0
+        self.depth = 0               # deepest node, definitions expanded
+        self.cur = 0                 # depth of the node being walked
+
+    def cost(self) -> int:
+        return self.ops + self.closure_cost
+
+    def charge(self, node: ast.AST, ops: int = 0, depth: int = 0) -> None:
+        self.ops += ops
+        self.depth = max(self.depth, depth)
+        if self.cost() > MAX_EXPANDED:
+            raise self.error(f"expression is too large with its definitions expanded (more than"
+                             f" {MAX_EXPANDED} operations per time point)", node)
+        if self.depth > MAX_EXPANDED_DEPTH:
+            raise self.error(f"expression is nested too deeply with its definitions expanded (more"
+                             f" than {MAX_EXPANDED_DEPTH} levels)", node)
+
+    def use(self, name: str, d: "Expression", node: ast.AST, depth: int) -> None:
+        """Account for a use of definition ``d`` at the current grid."""
+        self.direct[name] = self.direct.get(name, 0) + 1
+        for n, e in ((name, d), *d._closure.items()):
+            if n not in self.closure:
+                self.closure[n] = e
+                self.closure_cost += e._own
+        self.charge(node, depth=depth + 1 + d._depth)
 
     def error(self, message: str, node: ast.AST | None = None) -> ExpressionError:
         col = None
@@ -54,6 +83,8 @@ class Compiler:
         if depth > MAX_DEPTH:
             raise self.error(f"expression is nested too deeply (more than {MAX_DEPTH} levels)", node)
         d = depth + 1
+        self.cur = depth
+        self.charge(node, ops=1, depth=depth)
         if isinstance(node, ast.Constant):
             return self.constant(node)
         if isinstance(node, ast.Name):
@@ -127,7 +158,7 @@ class Compiler:
             return Node(lambda t, env, n=n: env[n], False, frozenset({n}), frozenset())
         d = self.definition(n, node)
         if d is not None:
-            return definition_node(n, d, None)
+            return self.definition_node(n, d, None, node, self.cur)
         if n in FUNCTIONS:
             raise self.error(f"{n!r} is a function; call it, e.g. {n}(t)", node)
         raise self.error(f"unknown name {n!r}{self.suggest(n, self.known_names())}", node)
@@ -139,6 +170,7 @@ class Compiler:
             raise self.error(f"only named functions can be called, not {refusal(node.func, bare=True)}",
                              node.func)
         name = node.func.id
+        site = self.cur
         if node.keywords:
             raise self.error(f"keyword arguments are not allowed in a call of {name!r}", node)
         for a in node.args:
@@ -156,30 +188,37 @@ class Compiler:
         if d is not None:
             if n != 1:
                 raise self.error(f"definition {name!r} takes exactly 1 argument (the time), got {n}", node)
-            return definition_node(name, d, self.walk(node.args[0], depth))
+            return self.definition_node(name, d, self.walk(node.args[0], depth), node, site)
         if name == "t" or name in CONSTANTS or name in self.local_names:
             raise self.error(f"{name!r} is not a function", node.func)
         cands = [*FUNCTIONS, *self.definitions]
         raise self.error(f"unknown function {name!r}{self.suggest(name, cands)}", node.func)
 
+    def definition_node(self, name: str, d: "Expression", arg: Node | None, node: ast.AST,
+                        depth: int) -> Node:
+        """The definition ``d`` evaluated at ``t`` (``arg`` None) or at ``t := arg``."""
+        defs = frozenset({name}) | d._node.defs
+        if d._node.const is not None:  # a constant definition has the same value at every time
+            return Node(d._node.fn, False, frozenset(), defs | (arg.defs if arg else frozenset()),
+                        d._node.const)
+        if arg is None:
+            self.use(name, d, node, depth)
+            return Node(use_site(name, d._node.fn), True, frozenset(), defs)
+        # d at a new grid: all of d, with its own definitions, once (charged before it runs)
+        self.charge(node, ops=d._cost, depth=depth + 1 + d._depth)
+        if arg.const is not None:
+            with np.errstate(all="ignore"):
+                node_c = const_node(run_at(d, arg.const))
+            return Node(node_c.fn, False, frozenset(), defs | arg.defs, node_c.const)
+        afn = arg.fn
+        return Node(lambda t, env: run_at(d, afn(t, env)), arg.uses_t, arg.names, defs | arg.defs)
 
-def definition_node(name: str, d: "Expression", arg: Node | None) -> Node:
-    """The definition ``d`` evaluated at ``t`` (``arg`` None) or at ``t := arg``."""
-    dfn = d._node.fn
-    defs = frozenset({name}) | d._node.defs
-    if arg is None:
-        if d._node.const is not None:
-            return Node(d._node.fn, False, frozenset(), defs, d._node.const)
-        return Node(lambda t, env: dfn(t, NO_LOCALS), True, frozenset(), defs)
-    if not d._node.uses_t:  # a constant definition has the same value at every time
-        return Node(d._node.fn, False, frozenset(), defs | arg.defs, d._node.const)
-    if arg.const is not None:
-        with np.errstate(all="ignore"):
-            v = dfn(arg.const, NO_LOCALS)
-        node = const_node(v)
-        return Node(node.fn, False, frozenset(), defs | arg.defs, node.const)
-    afn = arg.fn
-    return Node(lambda t, env: dfn(afn(t, env), NO_LOCALS), arg.uses_t, arg.names, defs | arg.defs)
+
+def run_at(d: "Expression", t):
+    """Definition ``d`` on the grid ``t``, each of its definitions evaluated once there."""
+    return d._node.fn(t, Frame(d._refs).env)
+
+
 
 
 def parse(source: str) -> tuple[ast.expr, str, int]:

@@ -12,6 +12,10 @@ import numpy as np
 MAX_LENGTH = 1000        #: longest accepted source, characters
 MAX_DEPTH = 50           #: deepest accepted expression tree
 MAX_CONST_EXPONENT = 64  #: largest accepted |c| in ``x ** c`` for a constant c
+MAX_EXPANDED = 10_000    #: most operations per grid point, definitions expanded (each evaluated once per grid)
+MAX_EXPANDED_DEPTH = 200  #: deepest tree, definitions expanded
+
+FRAME = "#frame"         #: the env key of the per-grid evaluation frame (not an identifier)
 
 CONSTANTS: dict[str, float] = {"pi": float(np.pi), "e": float(np.e)}
 
@@ -78,6 +82,40 @@ class Node:
     names: frozenset        # caller-provided local names it reads
     defs: frozenset         # definition names it reads (directly or not)
     const: float | None = None
+
+
+class Frame:
+    """One evaluation on one grid: the values of the definitions used there, each computed at
+    its first use and dropped after its last (``left`` counts the uses still to come)."""
+
+    __slots__ = ("values", "left", "env")
+
+    def __init__(self, refs: Mapping[str, int]):
+        self.values: dict = {}
+        self.left = dict(refs)
+        self.env = {FRAME: self}
+
+
+_NONE = object()
+
+
+def use_site(name: str, dfn: Fn) -> Fn:
+    """A use of the definition ``name`` at the current grid: evaluated once per grid."""
+    def fn(t, env):
+        fr = env.get(FRAME)
+        if fr is None:  # pragma: no cover - every evaluation starts with a frame
+            return dfn(t, NO_LOCALS)
+        v = fr.values.get(name, _NONE)
+        if v is _NONE:
+            v = dfn(t, fr.env)
+        left = fr.left.get(name, 1) - 1
+        if left > 0:
+            fr.left[name] = left
+            fr.values[name] = v
+        else:
+            fr.values.pop(name, None)
+        return v
+    return fn
 
 
 def const_node(value) -> Node:

@@ -20,22 +20,42 @@ from typing import Mapping
 import numpy as np
 
 from ._expr_compile import Compiler, parse
-from ._expr_nodes import (CONSTANTS, FUNCTIONS, MAX_CONST_EXPONENT, MAX_DEPTH, MAX_LENGTH,
-                          RESERVED_NAMES, ExpressionError, Node)
+from ._expr_nodes import (CONSTANTS, FRAME, FUNCTIONS, MAX_CONST_EXPONENT, MAX_DEPTH, MAX_EXPANDED,
+                          MAX_EXPANDED_DEPTH, MAX_LENGTH, RESERVED_NAMES, ExpressionError, Frame, Node)
 
 __all__ = ["Expression", "ExpressionError", "compile_expression", "compile_definitions",
            "FUNCTIONS", "CONSTANTS", "RESERVED_NAMES", "MAX_LENGTH", "MAX_DEPTH",
-           "MAX_CONST_EXPONENT"]
+           "MAX_CONST_EXPONENT", "MAX_EXPANDED", "MAX_EXPANDED_DEPTH"]
 
 
 class Expression:
     """A compiled expression. Evaluate with :meth:`evaluate` (on a grid) or :meth:`value` (a constant)."""
 
-    __slots__ = ("source", "local_names", "_node", "_def_sources")
+    __slots__ = ("source", "local_names", "_node", "_def_sources", "_own", "_closure", "_refs",
+                 "_cost", "_depth", "_direct")
 
-    def __init__(self, source: str, local_names: frozenset, node: Node, def_sources: Mapping[str, str]):
+    def __init__(self, source: str, local_names: frozenset, node: Node, def_sources: Mapping[str, str],
+                 comp: Compiler | None = None):
         self.source, self.local_names, self._node = source, local_names, node
         self._def_sources = dict(def_sources)
+        #: size with definitions expanded: _own (this tree, calls d(x) in full) + the _own of
+        #: every definition evaluated at the same grid (_closure, each once); _refs counts the
+        #: uses of each of those at one grid (so that a value is dropped after its last use)
+        self._own = comp.ops if comp else 1
+        self._closure = dict(comp.closure) if comp else {}
+        self._cost = comp.cost() if comp else 1
+        self._depth = comp.depth if comp else 0
+        self._direct = dict(comp.direct) if comp else {}
+        refs = dict(self._direct)
+        for e in self._closure.values():
+            for n, k in e._direct.items():
+                refs[n] = refs.get(n, 0) + k
+        self._refs = refs
+
+    def _env(self, local_values) -> dict:
+        env = dict(local_values)
+        env[FRAME] = Frame(self._refs)
+        return env
 
     @property
     def uses_t(self) -> bool:
@@ -64,7 +84,8 @@ class Expression:
         if missing:
             raise ExpressionError(f"missing value for {sorted(missing)[0]!r}", self.source)
         with np.errstate(all="ignore"):
-            out = np.array(np.broadcast_to(self._node.fn(t, local_values), t.shape), dtype=np.float64)
+            out = np.array(np.broadcast_to(self._node.fn(t, self._env(local_values)), t.shape),
+                           dtype=np.float64)
         bad = ~np.isfinite(out)
         if bad.any():
             k = int(np.argmax(bad.ravel()))
@@ -80,7 +101,7 @@ class Expression:
         if missing:
             raise ExpressionError(f"missing value for {sorted(missing)[0]!r}", self.source)
         with np.errstate(all="ignore"):
-            v = np.asarray(self._node.fn(np.float64(0.0), local_values), dtype=np.float64)
+            v = np.asarray(self._node.fn(np.float64(0.0), self._env(local_values)), dtype=np.float64)
         if v.shape != ():
             raise ExpressionError("expected a single number", self.source)
         if not np.isfinite(v):
@@ -128,7 +149,7 @@ def compile_expression(source: str, *, definitions: Mapping[str, Expression] | N
         if d is not None:
             used[n] = d.source
             used.update(d._def_sources)
-    return Expression(source, local_names, node, used)
+    return Expression(source, local_names, node, used, comp)
 
 
 def compile_definitions(sources: Mapping[str, str]) -> tuple[dict[str, Expression], dict[str, ExpressionError]]:
