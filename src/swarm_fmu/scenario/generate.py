@@ -23,14 +23,23 @@ each value), which then goes through the usual satellite checks.
 """
 from __future__ import annotations
 
+import re
+import string
+
 import numpy as np
 
 from .draws import parse_draw, random_mrp, stream
+from .errors import show
 from .fields import Checker, Field, describe, suggest
 from .merge import deep_merge
 from .yaml_lines import BAD, PosDict, PosList
 
 MAX_COUNT = 1000
+MAX_LINKS = 10_000       #: as network_check.MAX_LINKS
+MAX_NAME = 64            #: longest satellite name (validate.SATELLITE_NAME)
+MAX_GENERATED_NODES = 200_000   #: count x template size, checked before any satellite is made
+#: a name field: {i} or {i:SPEC}, SPEC = [[fill]align][0][width][d] (width <= MAX_NAME)
+_SPEC = re.compile(r"(?:[A-Za-z0-9_-]?[<>^])?0?(?P<width>[0-9]{1,2})?d?")
 GEN_KEYS = ("count", "name", "seed")
 SPEC_KEYS = ("cycle", "uniform", "normal", "attitude")
 
@@ -98,6 +107,42 @@ class _Template:
         return _located(value, f.pos)
 
 
+def _size(value) -> int:
+    if isinstance(value, dict):
+        return 1 + sum(1 + _size(v) for v in value.values())
+    if isinstance(value, list):
+        return 1 + sum(_size(v) for v in value)
+    return 1
+
+
+def _bad_pattern(pattern: str, count: int) -> str | None:
+    """Why ``pattern`` is not a documented name pattern (None if it is), judged before any
+    name is formatted: fields are {i} or {i:SPEC} only (no attribute access, no
+    conversions), and the longest name is computed, not built."""
+    longest = 0
+    try:
+        parts = list(string.Formatter().parse(pattern))
+    except ValueError as exc:
+        return f"cannot read the pattern {show(pattern)}: {exc}"
+    for literal, field, spec, conversion in parts:
+        longest += len(literal)
+        if field is None:
+            continue
+        if field != "i" or conversion is not None:
+            shown = "{" + field + (f"!{conversion}" if conversion else "") + "}"
+            return f"{show(shown)} is not allowed in a name pattern (only {{i}} and {{i:SPEC}})"
+        m = _SPEC.fullmatch(spec or "")
+        if m is None or "{" in (spec or ""):
+            return f"format spec {show(spec)} is not allowed in a name pattern"
+        width = int(m.group("width") or 0)
+        longest += max(width, len(str(count)))
+        if longest > MAX_NAME:
+            break
+    if longest > MAX_NAME:
+        return f"the pattern {show(pattern)} makes names longer than {MAX_NAME} characters"
+    return None
+
+
 def generate_satellites(ck: Checker, f: Field, satellite_keys) -> Field | None:
     """Expand a ``satellites`` mapping into a located satellite list (None if unusable)."""
     extra = [k for k in f.value if k != "generate"]
@@ -116,11 +161,16 @@ def generate_satellites(ck: Checker, f: Field, satellite_keys) -> Field | None:
     seed = 0 if gen.child("seed") is None else ck.integer(gen.child("seed"), ge=0)
     if None in (count, pattern, seed):
         return None
-    try:
-        names = [pattern.format(i=k + 1) for k in range(count)]
-    except (KeyError, IndexError, ValueError, AttributeError) as exc:
-        ck.add(gen.child("name"), f"cannot format {pattern!r} with i: {type(exc).__name__}: {exc}",
-               expected="a str.format pattern using {i}, e.g. sat{i} or s{i:03d}")
+    why = _bad_pattern(pattern, count)
+    if why is not None:
+        ck.add(gen.child("name"), why, expected="a pattern like sat{i} or s{i:03d}: {i} or"
+               f" {{i:[[fill]align][0][width]d}}, names of at most {MAX_NAME} characters")
+        return None
+    names = [pattern.format(i=k + 1) for k in range(count)]
+    size = sum(_size(gen.value[k]) for k in gen.value if k not in GEN_KEYS) + 2
+    if count * size > MAX_GENERATED_NODES:
+        ck.add(gen.child("count"), f"{count} satellites of {size} values each is too large"
+               f" ({count * size} values)", expected=f"count x template size <= {MAX_GENERATED_NODES}")
         return None
     template = {k: _Template(ck, gen.child(k), seed) for k in gen.value if k not in GEN_KEYS}
     if not all(t.ok for t in template.values()):
@@ -130,7 +180,7 @@ def generate_satellites(ck: Checker, f: Field, satellite_keys) -> Field | None:
     for key in extra:
         g = f.child(key)
         if key not in index:
-            ck.add(g, f"no generated satellite is named {key!r}{suggest(key, names[:50])}",
+            ck.add(g, f"no generated satellite is named {show(key)}{suggest(key, names[:50])}",
                    expected=f"a generated name ({names[0]} .. {names[-1]})")
         elif g.value is not BAD and ck.mapping(g, [k for k in satellite_keys if k != "name"],
                                                 what="a satellite mapping (without name)"):
@@ -179,6 +229,10 @@ def _random_pairs(ck: Checker, topo: Field, n: int) -> list[tuple[int, int]] | N
         if p is None or rng is None:
             return None
         m = rng.random((n, n)) < p           # m[i, j]: link j -> i
+        np.fill_diagonal(m, False)
+        if int(m.sum()) > MAX_LINKS:
+            ck.add(topo, f"the random graph has {int(m.sum())} links, too many", expected=f"at most {MAX_LINKS} links")
+            return None
         return [(j, i) for i in range(n) for j in range(n) if i != j and m[i, j]]
     d = ck.integer(d_f, ge=1)
     if d is not None and d > n - 1:
@@ -186,6 +240,10 @@ def _random_pairs(ck: Checker, topo: Field, n: int) -> list[tuple[int, int]] | N
                expected=f"a degree <= {max(n - 1, 0)}")
         return None
     if d is None or rng is None:
+        return None
+    if n * d > MAX_LINKS:
+        ck.add(d_f, f"degree {d} with {n} satellites makes {n * d} links, too many",
+               expected=f"at most {MAX_LINKS} links")
         return None
     out = []
     for i in range(n):

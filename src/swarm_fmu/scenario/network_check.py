@@ -84,6 +84,11 @@ def _pairs(ck: Checker, net: Field, names: list) -> list[tuple[int, int, Field]]
             if topo_f.child(key) is not None:
                 ck.add(topo_f.child(key), f"`{key}` is only for kind: random")
         n = len(names or ())
+        most = {"ring": n, "star": 2 * max(n - 1, 0), "complete": n * (n - 1)}.get(kind, 0)
+        if most > MAX_LINKS:     # computed, not built
+            ck.add(topo_f, f"a {kind} of {n} satellites has {most} links, too many",
+                   expected=f"at most {MAX_LINKS} links")
+            return []
         if kind == "ring":
             pairs = [(k, (k + 1) % n) for k in range(n)] if n > 1 else []
             pairs = list(dict.fromkeys(pairs))  # n = 2: both directions, once each

@@ -20,12 +20,13 @@ run is an ordinary, validated scenario. Format: docs/scenario-format.md, "Sweeps
 """
 from __future__ import annotations
 
-import itertools
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .draws import Draw, parse_draw, parse_factor
-from .fields import Checker, Field, describe
-from .yaml_lines import BAD, PosDict, PosList, plain
+from .fields import Checker, Field, describe, implicit_hint
+from .yaml_lines import BAD, Implicit, PosDict, PosList, plain
 
 SWEEP_KEYS = ("runs", "seed", "output", "redesign_d0", "only", "grid", "disperse")
 KINDS = ("set", "inertia", "disturbance", "attitude", "delay")
@@ -52,7 +53,8 @@ class Dispersion:
 class Sweep:
     runs: int                                   #: Monte Carlo runs per grid point
     seed: int                                   #: master seed
-    grid: tuple[tuple[tuple[str, object], ...], ...]   #: points: ((path, plain value), ...)
+    grid: tuple[tuple[tuple[str, object], ...], ...]   #: points: ((path, plain value), ...);
+                                                       #: a product is a ProductGrid (computed per point)
     dispersions: tuple[Dispersion, ...]
     output: str | None = None
     redesign_d0: bool = False
@@ -87,29 +89,98 @@ def _path(ck: Checker, f: Field, path, star=False) -> str | None:
     return ".".join(segs)
 
 
+class ProductGrid(Sequence):
+    """Every combination of the axes (first slowest), as a sequence of points, never built
+    as a whole: point k is computed from k (a 10^6-point grid costs its axes, not 10^6 tuples)."""
+
+    def __init__(self, axes):
+        self.axes = tuple(tuple(a) for a in axes)
+        self._len = math.prod(len(a) for a in self.axes)
+
+    def __len__(self):
+        return self._len
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return tuple(self[j] for j in range(*k.indices(self._len)))
+        if k < 0:
+            k += self._len
+        if not 0 <= k < self._len:
+            raise IndexError("grid point out of range")
+        point = []
+        for axis in reversed(self.axes):
+            k, r = divmod(k, len(axis))
+            point.append(axis[r])
+        return tuple(reversed(point))
+
+    def __eq__(self, other):
+        if not isinstance(other, Sequence) or len(other) != len(self):
+            return False
+        return all(a == b for a, b in zip(self, other))
+
+    def __hash__(self):
+        return hash(self._len)
+
+    def __repr__(self):
+        return f"ProductGrid({len(self)} points over {len(self.axes)} axes)"
+
+
+def _value(ck: Checker, f: Field):
+    """A grid value as a plain value; a YAML date or base-60/octal number is refused here,
+    since as --set text it would be read as an expression."""
+    bad = []
+
+    def walk(v):
+        if isinstance(v, Implicit):
+            bad.append(v)
+        elif isinstance(v, dict):
+            for x in v.values():
+                walk(x)
+        elif isinstance(v, list):
+            for x in v:
+                walk(x)
+    walk(f.value)
+    if bad:
+        ck.add(f, f"got {describe(bad[0])}", expected=implicit_hint(bad[0]))
+        return BAD
+    return plain(f.value)
+
+
 def _grid(ck: Checker, f: Field | None):
     if f is None or f.value is None:
         return ()
     if isinstance(f.value, PosDict):                 # product
-        axes = []
+        axes, failed = [], False
         for key in f.value:
             g = f.child(key)
             path = _path(ck, g, key)
             if not isinstance(g.value, list) or not g.value:
                 ck.add(g, f"got {describe(g.value)}", expected="a non-empty list of values")
                 path = None
-            if path is not None:
-                axes.append([(path, plain(v)) for v in g.value])
-        return tuple(tuple(p) for p in itertools.product(*axes)) if axes else ()
+            values = [_value(ck, x) for x in g.items()]
+            if path is None or BAD in values:
+                failed = True
+            else:
+                axes.append(tuple((path, v) for v in values))
+        if failed:
+            return None
+        if not axes:
+            return ()
+        points = math.prod(len(a) for a in axes)     # computed, not built
+        if points > MAX_RUNS:
+            ck.add(f, f"the grid has {points} points, too many", expected=f"at most {MAX_RUNS} runs")
+            return None
+        return ProductGrid(axes)
     if isinstance(f.value, PosList) and f.value:     # explicit points
-        points = []
+        points, failed = [], False
         for item in f.items():
             if not isinstance(item.value, PosDict) or not item.value:
                 ck.add(item, f"got {describe(item.value)}", expected="a mapping path: value")
                 continue
-            pt = [(_path(ck, item.child(k), k), plain(item.value[k])) for k in item.value]
+            pt = [(_path(ck, item.child(k), k), _value(ck, item.child(k))) for k in item.value]
+            failed = failed or any(p is None or v is BAD for p, v in pt)
             points.append(tuple(pt))
-        return tuple(points)
+        return None if failed else tuple(points)
     if f.value is not BAD:
         ck.add(f, f"got {describe(f.value)}",
                expected="{path: [values]} (every combination) or a list of {path: value} points")
@@ -226,12 +297,12 @@ def build_sweep(ck, root: Field):
     if not isinstance(redesign, bool):
         ck.add(g, f"got {describe(redesign)}", expected="true or false")
         redesign = None
-    total = None if runs is None else max(len(grid), 1) * runs
+    total = None if runs is None or grid is None else max(len(grid), 1) * runs
     if total is not None and total > MAX_RUNS:
         ck.add(f, f"{total} runs is too many", expected=f"at most {MAX_RUNS}")
         total = None
     only = _only(ck, f.child("only"), total)
-    if None in (runs, seed, redesign, total) or None in disp or any(p is None for pt in grid for p, _ in pt):
+    if None in (runs, seed, redesign, total, grid) or None in disp:
         return None
     if not grid and not disp and runs == 1 and only is None:
         ck.warn(f, "the sweep has one run and nothing to vary")
