@@ -28,6 +28,8 @@ RANDOM_KEYS = ("p", "degree", "seed")
 BUILTIN_DEFAULTS = {"delay": "0", "k_s": "0"}
 MAX_LINKS = 10_000
 MAX_GRID = 1_000_001  #: grid checks sample at most this many points
+MAX_CHECK_VALUES = 2 * 10 ** 7   #: links x sampled points, so that the checks take seconds
+MIN_GRID = 10_001     #: ... but never fewer points than this
 
 
 class _DependentError(ExpressionError):
@@ -280,7 +282,8 @@ def _check_link(out: _Findings, p: _Pending, label: str, t: np.ndarray, t_end: f
 def check_on_grid(ck: Checker, pending: list[_Pending], names: list, sim: Simulation) -> None:
     """Evaluate every link on the simulation grid and apply the value rules."""
     n = sim.n_steps + 1
-    t = sim.times() if n <= MAX_GRID else np.linspace(0.0, sim.t_end, MAX_GRID)
+    most = max(MIN_GRID, min(MAX_GRID, MAX_CHECK_VALUES // max(len(pending), 1)))
+    t = sim.times() if n <= most else np.linspace(0.0, sim.t_end, most)
     out, worst, failing = _Findings(), None, 0
     for p in pending:
         label = f"{names[p.sender]} -> {names[p.receiver]}"
@@ -303,6 +306,6 @@ def check_on_grid(ck: Checker, pending: list[_Pending], names: list, sim: Simula
                          f" = {(1 - rate) * ki ** 2:.4g} < k_j^2 = {kj ** 2:.4g} (it needs some beta >= 0"
                          " with k_i > beta and 4 (1 - dT/dt)(k_i - beta) beta >= k_j^2; the best beta is"
                          " k_i/2)")
-    if n > MAX_GRID and pending:
-        ck.warn(pending[0].where, f"network checks sampled on {MAX_GRID} of the {n} grid points",
+    if n > most and pending:
+        ck.warn(pending[0].where, f"network checks sampled on {most} of the {n} grid points",
                 path="network")

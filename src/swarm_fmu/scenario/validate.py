@@ -26,7 +26,11 @@ SIM_KEYS = ("t_end", "h", "substeps", "log_every", "seed", "tolerances_deg")
 
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 SATELLITE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,63}")
-MAX_STEPS = 10 ** 9
+MAX_STEPS = 10 ** 9            #: t_end / h
+MAX_SUBSTEPS = 1000            #: RK4 substeps per step
+MAX_INTEGRATION = 10 ** 10     #: t_end / h x substeps
+MAX_TOLERANCES = 16            #: entries of tolerances_deg
+MAX_SATELLITES = 1000          #: satellites, written or generated
 ZERO3 = (0.0, 0.0, 0.0)
 ZERO33 = (ZERO3, ZERO3, ZERO3)
 
@@ -157,11 +161,17 @@ def _simulation(ck: Checker, root: Field) -> Simulation | None:
     h = ck.number(f.child("h"), gt=0)
     opt = {k: f.child(k) for k in ("substeps", "log_every", "seed", "tolerances_deg")}
     substeps = 1 if opt["substeps"] is None else ck.integer(opt["substeps"], ge=1)
+    if substeps is not None and substeps > MAX_SUBSTEPS:
+        ck.add(opt["substeps"], f"{substeps} substeps is too many", expected=f"at most {MAX_SUBSTEPS}")
+        substeps = None
     log_every = 1 if opt["log_every"] is None else ck.integer(opt["log_every"], ge=1)
     seed = 0 if opt["seed"] is None else ck.integer(opt["seed"], ge=0)
     tol = (1.0, 0.1, 0.01)
     if (g := opt["tolerances_deg"]) is not None:
-        if isinstance(g.value, list) and g.value:
+        if isinstance(g.value, list) and len(g.value) > MAX_TOLERANCES:
+            ck.add(g, f"{len(g.value)} tolerances is too many", expected=f"at most {MAX_TOLERANCES}")
+            tol = None
+        elif isinstance(g.value, list) and g.value:
             tol = ck.vector(g, n=len(g.value), gt=0)
         elif g.value is not BAD:
             ck.add(g, "got an empty list" if isinstance(g.value, list) else "not a list",
@@ -175,6 +185,10 @@ def _simulation(ck: Checker, root: Field) -> Simulation | None:
         elif abs(ratio - round(ratio)) >= 1e-9 or round(ratio) < 1:
             ck.add(f.child("h"), f"h = {h:g} does not divide t_end = {t_end:g} (t_end/h = {ratio:.12g})",
                    expected="h dividing t_end")
+            h = None
+        elif substeps is not None and round(ratio) * substeps > MAX_INTEGRATION:
+            ck.add(opt["substeps"] or f.child("h"), f"{round(ratio)} steps x {substeps} substeps is too"
+                   " many integration steps", expected=f"at most {MAX_INTEGRATION}")
             h = None
     if None in (t_end, h, substeps, log_every, seed, tol):
         return None
@@ -237,6 +251,8 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
         if not isinstance(sats_f.value, list) or not sats_f.value:
             ck.add(sats_f, "no satellites" if isinstance(sats_f.value, list) else "not a list",
                    expected="a non-empty list of satellites")
+        elif len(sats_f.value) > MAX_SATELLITES:
+            ck.add(sats_f, f"{len(sats_f.value)} satellites is too many", expected=f"at most {MAX_SATELLITES}")
         else:
             def label(k, x):
                 n = x.get("name") if isinstance(x, dict) else None
