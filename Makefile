@@ -35,4 +35,4 @@ clean:
 # into docs/figures/, the numbers into docs/reproduction-tables.md (see docs/reproduction.md).
 .PHONY: reproduce
 reproduce: install
-	$(BIN)/python -m swarm_fmu.reproduce
+	$(BIN)/python -m swarm_fmu_runner.reproduce

@@ -40,8 +40,8 @@ def tasks(n, out, pool):
 
 def endure(n, chunk, out, pool):
     """(rss samples [(runs done, bytes)], statuses, pool counters, wall s) for n runs on 1 worker."""
-    from swarm_fmu_runner.sweep_dask import start, stop
-    from swarm_fmu_runner.sweep_worker import run_one
+    from swarm_fmu_runner.sweep.dask import start, stop
+    from swarm_fmu_runner.sweep.worker import run_one
     todo = tasks(n, out, pool)
     client, cluster, _ = start(None, 1)
     samples, statuses = [], []

@@ -16,7 +16,7 @@ PAPER = ROOT / "scenarios" / "paper.yaml"
 
 
 def wall_swarm_run(engine, out, repeats):
-    cmd = [sys.executable, "-m", "swarm_fmu_runner.cli", str(PAPER), "-q", "--engine", engine, "-o", str(out)]
+    cmd = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(PAPER), "-q", "--engine", engine, "-o", str(out)]
     samples = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -29,7 +29,8 @@ def logging_share(repeats):
     """Loop time with and without the MCAP sink, in this process, FMU engine."""
     from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu_runner.build_run import make_network, make_plant
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import McapSink
     sc = load_scenario(PAPER)

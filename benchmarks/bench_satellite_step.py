@@ -18,7 +18,7 @@ from swarm_fmu.core import rigid_body, control
 from swarm_fmu.core.sliding import Manifold
 from swarm_fmu_fmus.build import ensure_built
 from swarm_fmu_runner.fmi import Fmu, Instance
-from swarm_fmu_runner.plant_fmu import DYN_OUT, CTL_STATE_IN, CTL_COORD_IN, CTL_OUT, V3
+from swarm_fmu.wiring import COORD as CTL_COORD_IN, CTL_OUT, CTL_STATE_IN, DYN_OUT, V3
 
 J0 = ((10.0, 0.0, 4.0), (0.0, 15.0, 0.0), (4.0, 0.0, 20.0))
 J = tuple(tuple(1.3 * x for x in row) for row in J0)

@@ -39,7 +39,8 @@ def one(n, t_end, tmp, sinks_on=True):
     from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S
-    from swarm_fmu_runner.build_run import make_network, make_plant
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
     sim = sc.simulation

@@ -20,7 +20,7 @@ MC = ROOT / "scenarios" / "montecarlo.yaml"
 
 
 def swarm_run(workers, runs, t_end, out):
-    cmd = [sys.executable, "-m", "swarm_fmu_runner.cli", str(MC), "-q", "--workers", str(workers), "-o", str(out),
+    cmd = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(MC), "-q", "--workers", str(workers), "-o", str(out),
            "--set", f"sweep.runs={runs}", "--set", f"simulation.t_end={t_end}"]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
@@ -28,7 +28,7 @@ def swarm_run(workers, runs, t_end, out):
 
 
 def cluster_startup(workers):
-    from swarm_fmu_runner.sweep_dask import start, stop
+    from swarm_fmu_runner.sweep.dask import start, stop
     client, cluster, startup = start(None, workers)
     t0 = time.perf_counter()
     stop(client, cluster)

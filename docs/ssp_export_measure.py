@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from swarm_fmu.scenario.loader import load_scenario
-from swarm_fmu.ssp.archive import export_ssp
+from swarm_fmu_runner.ssp_export import export_ssp
 from swarm_fmu.ssp.compare import attitude_gap_deg, rate_gap, state_record, tracking_error_deg
-from swarm_fmu.ssp.master import SspMaster
-from swarm_fmu_runner.build_run import make_network, make_plant
+from swarm_fmu_runner.ssp_master import SspMaster
+from swarm_fmu.network.make import make_network
+from swarm_fmu_runner.assemble import make_plant
 from swarm_fmu_runner.master import run
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper.yaml"
@@ -61,7 +62,7 @@ def master(archive, coupling, n):
 
 def tool(name, archive, n, tmp):
     out = Path(tmp) / f"{name}.npz"
-    subprocess.run([sys.executable, "-m", "swarm_fmu.ssp.tools", name, str(archive), str(n), str(out)],
+    subprocess.run([sys.executable, "-m", "swarm_fmu_runner.ssp_tools", name, str(archive), str(n), str(out)],
                    check=True, capture_output=True)
     with np.load(out) as z:
         return np.vstack([np.full((1, z["x"].shape[1]), np.nan), z["x"]])   # no row at t_0

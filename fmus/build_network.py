@@ -1,44 +1,33 @@
 """Build the SwarmNetwork FMU of one scenario: the network script, the shared base, a copy of
-`swarm_fmu/core`, `swarm_fmu/network.py` and the modules it imports, and the scenario's tables (see
-swarm_fmu.ssp.network_tables), with pythonfmu's FmuBuilder as `build.py` does.
+`swarm_fmu/core`, the `swarm_fmu/network` package and `swarm_fmu/grid.py`, and the scenario's tables (see
+swarm_fmu.network.tables), hermetic as `build.py` builds the others (one package per build, the
+native loader). It needs numpy in the host.
 
 `ensure_network_fmu` builds in a subprocess, so the caller's module cache never holds the FMU
 script (a script the host already imported is a known pythonfmu hazard).
 """
 import argparse
-import re
-import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-from .build import BASE, HERE, stage_package
+from .build import HERE, build_fmu
 
 SCRIPT = HERE / "swarm_fmu_network.py"
 TABLES = "swarm_network_tables.npz"    # the name the FMU script loads
 
 
 def network_modules() -> list[Path]:
-    """swarm_fmu/network.py and the sibling modules it imports (`from .x import ...`)."""
+    """The modules of swarm_fmu the network FMU runs: the network package and the time grid."""
     import swarm_fmu.network
-    src = Path(swarm_fmu.network.__file__)
-    names = re.findall(r"^from \.(\w+) import", src.read_text(), flags=re.MULTILINE)
-    return [src] + [src.with_name(f"{n}.py") for n in names]
+    pkg = Path(swarm_fmu.network.__file__).parent
+    return [pkg, pkg.parent / "grid.py"]
 
 
 def build_network_fmu(tables, dest) -> Path:
-    """Build SwarmNetwork.fmu at `dest` (a .fmu path) around the tables file, in this process."""
-    from pythonfmu import FmuBuilder
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="swarm_fmu_net_stage_") as tmp:
-        pkg = stage_package(tmp, network_modules())
-        staged = Path(tmp) / TABLES
-        shutil.copy2(tables, staged)
-        FmuBuilder.build_FMU(SCRIPT, dest=dest, project_files=[BASE, pkg, staged],
-                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-    return dest
+    """Build SwarmNetwork.fmu at `dest` (a .fmu path) around the tables file, in this process:
+    hermetic like the other FMUs (build.build_fmu), the tables in resources/ as TABLES."""
+    return build_fmu("SwarmNetwork", SCRIPT, dest, modules=network_modules(), data_files=[(tables, TABLES)])
 
 
 def ensure_network_fmu(tables, dest) -> Path:

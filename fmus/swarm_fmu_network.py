@@ -1,7 +1,7 @@
 """SwarmNetwork: the swarm's communication network as an FMU of its own (for SSP export).
 
 One FMU per exported scenario: its links, delays and weights, evaluated on the scenario's time
-grid, are baked into resources/swarm_network_tables.npz (see swarm_fmu.ssp.network_tables) and
+grid, are baked into resources/swarm_network_tables.npz (see swarm_fmu.network.tables) and
 loaded at instantiation, with the scenario's link faults (packet loss, jitter, drop-outs, silent
 senders, seed) if any. It wraps swarm_fmu.network.Network, so it needs numpy in the host.
 
@@ -19,11 +19,7 @@ only. doStep(t_k, h) commits sample k and moves to t_{k+1}. A master that reads 
 after doStep, without setting fresh inputs first, sees sample k+1 = s_j(t_k): the ZOH of the
 stale inputs. State (get/set FMU state): the grid index and the samples so far.
 """
-import importlib
-import importlib.util
-import json
 import re
-import sys
 from pathlib import Path
 
 try:                                   # inside the .fmu: a top-level module in resources/
@@ -34,53 +30,14 @@ except ImportError:                    # in the source tree: the swarm_fmu_fmus 
 import numpy as np
 from pythonfmu.enums import Fmi2Status
 
-TABLES = "swarm_network_tables.npz"    # = swarm_fmu.ssp.network_tables.FILE_NAME
-FORMAT = 1
-SNAP = 1e-6                            # |t / h - k| allowed for a grid time, in steps
+from swarm_fmu.core.grid import SNAP
+from swarm_fmu.network import Network, make, tables
+
 
 
 def var_prefix(name):
     """A satellite's name as the first part of an FMI structured name (quoted unless an identifier)."""
     return name if re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) else f"'{name}'"
-
-
-def _network_module(resources):
-    """swarm_fmu.network: the host's, else the copy bundled in this FMU's resources/swarm_fmu,
-    imported as the package `swarm_fmu_bundled` (another FMU's bundled swarm_fmu, core only, may
-    already own the name swarm_fmu)."""
-    try:
-        import swarm_fmu.network
-        return swarm_fmu.network
-    except ImportError:
-        pass
-    if "swarm_fmu_bundled" not in sys.modules:
-        pkg = Path(resources) / "swarm_fmu"
-        spec = importlib.util.spec_from_file_location("swarm_fmu_bundled", pkg / "__init__.py",
-                                                      submodule_search_locations=[str(pkg)])
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["swarm_fmu_bundled"] = module
-        spec.loader.exec_module(module)
-    return importlib.import_module("swarm_fmu_bundled.network")
-
-
-def _link_faults(network_module, text):
-    """The LinkFaults of the tables' JSON (None for ""), from the network module's own package."""
-    if not text:
-        return None
-    f = json.loads(text)
-    faults = importlib.import_module(f"{network_module.__package__}.network_faults")
-    tuples = lambda rows: tuple(tuple(r) for r in rows)
-    return faults.LinkFaults(loss=None if f["loss"] is None else tuple(f["loss"]),
-                             jitter=None if f["jitter"] is None else tuple(f["jitter"]),
-                             dropouts=tuples(f["dropouts"]), silent=tuples(f["silent"]), seed=int(f["seed"]))
-
-
-def _load_tables(resources):
-    with np.load(Path(resources) / TABLES, allow_pickle=False) as z:
-        t = {k: z[k] for k in z.files}
-    if int(t["format"]) != FORMAT:
-        raise ValueError(f"{TABLES}: format {int(t['format'])}, this FMU reads {FORMAT}")
-    return t
 
 
 EVALUATING = (STEP_COMPLETE, INITIALIZATION_MODE)   # states in which a read evaluates the network
@@ -91,7 +48,7 @@ class SwarmNetwork(SwarmSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.tables = t = _load_tables(self.resources)
+        self.tables = t = tables.read_tables(Path(self.resources) / tables.FILE_NAME)
         names = [var_prefix(str(x)) for x in t["names"]]
         snd, rcv = t["senders"].tolist(), t["receivers"].tolist()
         self.n, self.h = len(names), float(t["h"])
@@ -122,9 +79,9 @@ class SwarmNetwork(SwarmSlave):
         return []
 
     def initialize(self):
-        t, module = self.tables, _network_module(self.resources)
-        faults = _link_faults(module, str(t["faults"]))
-        self.net = module.Network(self.n, t["senders"], t["receivers"], self.h, t["delay"], t["k_i"],
+        t = self.tables
+        faults = make.faults_from_json(str(t["faults"]))
+        self.net = Network(self.n, t["senders"], t["receivers"], self.h, t["delay"], t["k_i"],
                                   t["k_j"], t["k_s"], **({"faults": faults} if faults is not None else {}))
         self.k, self.samples, self.fresh = 0, [], False
 

@@ -12,6 +12,7 @@ from swarm_fmu.core.sliding import Manifold
 from swarm_fmu.scenario.faults import fail_time_parameter
 
 from .fmi import FmuError
+from .plant import TORQUE
 
 
 class DirectPlant:
@@ -63,9 +64,9 @@ class DirectPlant:
                 continue
             fail, stuck, b, biased = act
             if self.t >= fail:
-                o[3:6] = stuck
+                o[TORQUE] = stuck
             elif biased:
-                o[3:6] = (o[3] + b[0], o[4] + b[1], o[5] + b[2])
+                o[TORQUE] = (o[3] + b[0], o[4] + b[1], o[5] + b[2])
 
     def advance(self, t, h):
         self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)

@@ -5,6 +5,8 @@ import numpy as np
 
 from swarm_fmu.analysis import settling_time, pair_angles_deg, pair_angles_deg_array, pair_names
 
+from .plant import OMEGA, OMEGA_BR, SIGMA, SIGMA_BR, THETA, TORQUE, TORQUE_CMD
+
 
 class McapSink:
     """Writes one MCAP step every `log_every` steps (and always at the last step)."""
@@ -17,15 +19,14 @@ class McapSink:
             return
         states = []
         for x, o, si in zip(plant.x, plant.out, s):
-            # o = torque_cmd(3) torque applied(3) sigma_BR(3) omega_BR_B(3) theta
-            states.append((x[0:3], x[3:6], o[6:9], o[9:12], o[12], o[0:3], o[3:6], si))
+            states.append((x[SIGMA], x[OMEGA], o[SIGMA_BR], o[OMEGA_BR], o[THETA], o[TORQUE_CMD], o[TORQUE], si))
         ref = plant.ref
         delay, weight, active, clamped = network.link_state(k)
         lost, held = network.link_faults(k)
         links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist(),
                          lost.tolist(), held.tolist()))
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]),
-                            pair_angles_deg([x[0:3] for x in plant.x]), links)
+                            pair_angles_deg([x[SIGMA] for x in plant.x]), links)
 
 
 class SummarySink:
@@ -37,8 +38,9 @@ class SummarySink:
         self.names = [s.name for s in scenario.satellites]
         self.pairs = pair_names(self.names)
         self.tolerances = tuple(sim.tolerances_deg)
+        self.h = sim.h
         self.u_max = [s.controller.u_max for s in scenario.satellites]
-        self.t = np.arange(n) * sim.h
+        self.t = sim.times()
         self.theta = np.full((n, len(self.names)), np.nan)
         self.sigma = np.full((n, len(self.names), 3), np.nan)   # theta_ij computed at the end
         self.peak = [0.0] * len(self.names)
@@ -48,14 +50,15 @@ class SummarySink:
     def __call__(self, k, t, plant, network, s):
         th = self.theta[k]
         for i, o in enumerate(plant.out):
-            th[i] = o[12]
-            m = max(abs(o[0]), abs(o[1]), abs(o[2]))
+            th[i] = o[THETA]
+            u = o[TORQUE_CMD]
+            m = max(abs(u[0]), abs(u[1]), abs(u[2]))
             if m > self.peak[i]:
                 self.peak[i] = m
             um = self.u_max[i]
             if um is not None and m > um:
                 self.saturated[i] += 1
-        self.sigma[k] = [x[0:3] for x in plant.x]
+        self.sigma[k] = [x[SIGMA] for x in plant.x]
         self.steps = k + 1
 
     def table(self):

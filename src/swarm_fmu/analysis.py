@@ -6,18 +6,22 @@ import numpy as np
 from .core.mrp import relative, principal_angle
 
 
-def settling_time(t, err, tol: float):
-    """Settling time of `err` into `tol`: the last sample time at which err > tol.
-
-    0.0 if err never exceeds tol; None ("not settled") if the last sample is still above tol.
-    """
+def settling_times(t, err, tol: float) -> np.ndarray:
+    """Settling time of each column of `err` (steps, ...) into `tol`: the last sample time at
+    which err > tol; 0.0 where err never exceeds tol, inf ("not settled") where the last sample
+    is still above tol. The one settling rule; ``settling_time`` is its scalar form."""
     err = np.asarray(err, dtype=float)
-    above = np.flatnonzero(err > tol)
-    if above.size == 0:
-        return 0.0
-    if above[-1] == err.size - 1:
-        return None
-    return float(np.asarray(t, dtype=float)[above[-1]])
+    t = np.asarray(t, dtype=float)
+    above = err > tol
+    n = err.shape[0]
+    last = n - 1 - np.argmax(above[::-1], axis=0)
+    return np.where(~above.any(axis=0), 0.0, np.where(last == n - 1, math.inf, t[last]))
+
+
+def settling_time(t, err, tol: float):
+    """settling_times for one series: a float, or None ("not settled")."""
+    x = float(settling_times(t, np.asarray(err, dtype=float).reshape(-1), tol))
+    return None if math.isinf(x) else x
 
 
 def pair_angles_deg(sigmas) -> list[float]:

@@ -1,5 +1,5 @@
 """swarm-fmu build / validate as a user calls them."""
-from swarm_fmu.cli import main
+from swarm_fmu_runner.cli.swarm_fmu import main
 
 
 def test_build_then_validate_is_clean(tmp_path, capsys):

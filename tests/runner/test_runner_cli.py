@@ -8,9 +8,9 @@ import pytest
 
 from swarm_fmu import read_mcap
 from swarm_fmu.mcaplog.reader import read_metadata, read_attachment
-from swarm_fmu_runner.cli import main
+from swarm_fmu_runner.cli.swarm_run import main
 
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 
 
 def test_run_writes_the_log_and_prints_the_summary(paper, fmu_dir, tmp_path, capsys):

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from swarm_fmu.scenario.loader import load_scenario
-from swarm_fmu_runner.build_run import make_network, make_plant
+from swarm_fmu.network.make import make_network
+from swarm_fmu_runner.assemble import make_plant
 from swarm_fmu_runner.master import run
 
 

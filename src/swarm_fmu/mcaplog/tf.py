@@ -16,7 +16,7 @@ Convention check (why there is no conjugate):
   The conjugate would be [BN] and would show every satellite rotated backwards.
 * Check, 90 deg about z: sigma = (0, 0, tan(22.5 deg)) -> q = (0, 0, sin 45, cos 45);
   R(q) (1, 0, 0) = (0, 1, 0): the body x axis points along world +y, as B = N rotated +90
-  deg about z must. tests/mcaplog/test_mcap_tf.py checks this and the general case against
+  deg about z must. tests/lib/mcaplog/test_mcap_tf.py checks this and the general case against
   the MRP DCM formula.
 """
 

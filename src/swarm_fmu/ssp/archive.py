@@ -16,9 +16,10 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from . import network_tables, ssd
+from . import ssd
+from ..network import tables as network_tables
 from .read import SSD_NAME
-from .wiring import NETWORK, swarm_wiring
+from ..wiring import NETWORK, swarm_wiring
 
 
 class ExportError(RuntimeError):
@@ -37,17 +38,19 @@ class ExportResult:
     fmus: dict                 #: model name -> archive path
 
 
-def export_ssp(scenario, out, fmu_dir=None) -> ExportResult:
-    """Write the scenario's SSP archive to `out`; builds (or reuses) the FMUs it needs."""
-    from swarm_fmu_fmus.build import ensure_built
-    from swarm_fmu_fmus.build_network import ensure_network_fmu
+def export_ssp(scenario, out, fmus: dict, network_fmu) -> ExportResult:
+    """Write the scenario's SSP archive to `out`.
+
+    ``fmus``: model name -> .fmu path of the reference, dynamics and controller FMUs;
+    ``network_fmu(tables, dest)``: builds the network FMU around the tables file at ``dest``
+    (the runner passes ``swarm_fmu_fmus.build_network.ensure_network_fmu``)."""
     out = Path(out)
     wiring = swarm_wiring(scenario)
-    fmus = dict(ensure_built(fmu_dir))
+    fmus = dict(fmus)
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_ssp_") as tmp:
         tables = network_tables.write_tables(network_tables.network_tables(scenario),
                                              Path(tmp) / network_tables.FILE_NAME)
-        fmus[NETWORK] = ensure_network_fmu(tables, Path(tmp) / f"{NETWORK}.fmu")
+        fmus[NETWORK] = network_fmu(tables, Path(tmp) / f"{NETWORK}.fmu")
         mds = {model: read_model_description(str(p)) for model, p in fmus.items()}
         problems = ssd.check_against(wiring, mds)
         if problems:

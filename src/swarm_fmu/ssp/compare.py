@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis import relative_angle_deg
-from .wiring import DYNAMICS, REFERENCE, V3
+from ..wiring import DYNAMICS, REFERENCE, V3
 
 
 def state_record(wiring) -> list[tuple[str, str]]:

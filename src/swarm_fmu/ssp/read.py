@@ -12,7 +12,7 @@ import zipfile
 from pathlib import PurePosixPath
 
 from .ssd import NS
-from .wiring import Component, Connection, SystemWiring
+from ..wiring import Component, Connection, SystemWiring
 
 SSD_NAME = "SystemStructure.ssd"
 _PARSE = {"Real": float, "Integer": int, "Boolean": lambda s: s.strip().lower() in ("true", "1"),

@@ -22,7 +22,8 @@ class Trace:
 
 def trace(scenario, engine, fmu_dir=None):
     """(rows (steps, 6n + 13n + 9), Trace) of a whole run."""
-    from swarm_fmu_runner.build_run import make_network, make_plant
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     plant = make_plant(scenario, engine, fmu_dir)
     tr = Trace()

@@ -22,6 +22,7 @@ def dynamics(**params):
     for name, x in {**{f"J[{i + 1}]": x for i, x in enumerate(v for r in J for v in r)}, **params}.items():
         by_name[name].setter(x)
     dyn.setup_experiment(0.0)
+    dyn.enter_initialization_mode()
     dyn.exit_initialization_mode()
     assert dyn.invalid is None
     return dyn
@@ -75,6 +76,7 @@ def test_bad_fault_parameters_are_refused_by_name(name, value, needle):
     by_name = {v.name: v for v in dyn.vars.values()}
     for n, x in {**{f"J[{i + 1}]": x for i, x in enumerate(v for r in J for v in r)}, name: value}.items():
         by_name[n].setter(x)
+    dyn.enter_initialization_mode()
     dyn.exit_initialization_mode()
     assert needle in dyn.invalid and dyn.do_step(0.0, 0.1) is False
 
@@ -101,7 +103,7 @@ def test_fmu_and_direct_engines_agree_bit_for_bit_with_every_fault_on(fmu_dir):
 
 def test_the_log_shows_the_applied_torque_and_the_command(tmp_path):
     from swarm_fmu import read_mcap
-    from swarm_fmu_runner.cli import main
+    from swarm_fmu_runner.cli.swarm_run import main
     out = tmp_path / "a.mcap"
     assert main([str(SCENARIOS / "faults-actuator.yaml"), "--engine", "direct", "-q", "-o", str(out),
                  "--set", "simulation.t_end=21"]) == 0
@@ -114,7 +116,8 @@ def test_the_log_shows_the_applied_torque_and_the_command(tmp_path):
 
 
 def run_paper(*overrides):
-    from swarm_fmu_runner.build_run import make_network, make_plant
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import SummarySink
     sc = load_scenario(SCENARIOS / "faults-actuator.yaml", overrides=list(overrides))

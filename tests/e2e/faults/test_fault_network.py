@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarm_fmu.network import Network
-from swarm_fmu.network_faults import LinkFaults
+from swarm_fmu.network.faults import LinkFaults
 
 BACKENDS = ("python", "numpy")
 H = 0.01

@@ -11,7 +11,7 @@ from swarm_fmu.scenario.loader import load_scenario
 
 from .conftest import SCENARIOS
 
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 NETWORK = SCENARIOS / "faults-network.yaml"
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from fmpy import extract
 
-import swarm_fmu_runner.build_run as build_run
-from swarm_fmu_runner.cli import execute
+import swarm_fmu_runner.assemble as build_run
+from swarm_fmu_runner.cli.swarm_run import execute
 from swarm_fmu_runner.fmi import Fmu, Instance
 from swarm_fmu.scenario.loader import load_scenario
 

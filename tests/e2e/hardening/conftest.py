@@ -7,7 +7,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
 HERE = Path(__file__).resolve().parent
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 
 
 @pytest.fixture(scope="session")

@@ -1,13 +1,13 @@
 """Hostile or broken input through the real `swarm-run`: exit 2, every problem as
 file:line:col, no traceback, nothing run, no file created, an existing output untouched, and the
-code in it never executed. (The loader's rules themselves are tested in tests/scenario/.)"""
+code in it never executed. (The loader's rules themselves are tested in tests/lib/scenario/.)"""
 import re
 import subprocess
 import sys
 
 import pytest
 
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 TOUCH = "touch SENTINEL"
 BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
     f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))

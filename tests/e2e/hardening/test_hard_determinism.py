@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 
 from swarm_fmu.mcaplog.reader import read_metadata
 
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 
 
 def messages(path):
@@ -36,7 +36,8 @@ def test_same_scenario_and_seed_give_identical_messages_and_files(paper, fmu_dir
     assert ma == mb
     assert a.read_bytes() == b.read_bytes()              # no wall time anywhere in the file
     meta = read_metadata(a)
-    assert set(meta["swarm_fmu"]) == {"version", "scenario", "h", "t_end", "seed", "engine", "log_every", "substeps"}
+    assert set(meta["swarm_fmu"]) == {"version", "scenario", "h", "t_end", "seed", "engine", "log_every", "substeps",
+                                     "overrides"}
     assert set(meta["swarm_fmu_status"]) == {"status", "steps", "t_last_ns"}
 
     d = swarm_run(paper, tmp_path / "d.mcap", "--engine", "direct")

@@ -12,7 +12,7 @@ import pytest
 from swarm_fmu import read_mcap
 from swarm_fmu.mcaplog.reader import read_metadata
 
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 
 
 def _default_sigint():
@@ -79,7 +79,7 @@ def test_signal_finalizes_the_log_and_keeps_the_good_one(paper, fmu_dir, tmp_pat
 
 def test_a_signal_only_sets_a_flag_until_the_next_step_boundary():
     import os
-    from swarm_fmu_runner.cli import Interrupted, StopOnSignal
+    from swarm_fmu_runner.signals import Interrupted, StopOnSignal
     before = signal.getsignal(signal.SIGTERM)
     with StopOnSignal() as stop:
         os.kill(os.getpid(), signal.SIGTERM)            # delivered here, raises nothing here
@@ -93,7 +93,7 @@ def test_a_signal_only_sets_a_flag_until_the_next_step_boundary():
 
 
 def test_an_ignored_sigint_stays_ignored():
-    from swarm_fmu_runner.cli import StopOnSignal
+    from swarm_fmu_runner.signals import StopOnSignal
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         with StopOnSignal():

@@ -1,5 +1,5 @@
 """Shared runs for the interop tests: the FMUs built once, swarm-run's results on the one-satellite
-scenario and on a short paper run, and the other hosts (tests/interop/hosts.py, in subprocesses).
+scenario and on a short paper run, and the other hosts (tests/e2e/interop/hosts.py, in subprocesses).
 
 Test modules are imported with --import-mode=importlib, so helpers are handed out as fixtures.
 """
@@ -17,7 +17,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
 SINGLE = ROOT / "scenarios" / "single.yaml"
 PAPER = ROOT / "scenarios" / "paper.yaml"
-SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli"]
+SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 V3 = lambda name: [f"{name}[{k}]" for k in (1, 2, 3)]
 
 
@@ -54,7 +54,7 @@ def _skip_reason(host):
 
 @pytest.fixture(scope="session")
 def host_run(fmu_dir, tmp_path_factory):
-    """host_run(name) -> {"t", "x"} at t_1..t_n from tests/interop/hosts.py, run once per host."""
+    """host_run(name) -> {"t", "x"} at t_1..t_n from tests/e2e/interop/hosts.py, run once per host."""
     cache = {}
 
     def run(host):

@@ -26,8 +26,8 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from swarm_fmu.scenario import load_scenario
-from swarm_fmu_runner.plant_fmu import (CTL_STATE_IN, DYN_OUT, REF_OUT, V3, controller_parameters,
-                                        dynamics_parameters, reference_parameters)
+from swarm_fmu.wiring import (CTL_STATE_IN, DYN_OUT, REF_OUT, V3, controller_parameters,
+                             dynamics_parameters, reference_parameters)
 
 TORQUE = V3("torque_B")
 

@@ -1,6 +1,6 @@
 """How much one step of lag on the controller (a Jacobi master: libcosim, Ecos) moves the result.
 
-The lagged loop is tests/interop/hosts.py's fmpy-jacobi, which libcosim and Ecos both reproduce
+The lagged loop is tests/e2e/interop/hosts.py's fmpy-jacobi, which libcosim and Ecos both reproduce
 to 1e-9 (test_interop_libcosim.py, test_interop_ecos.py). The numbers are in docs/other-tools.md.
 """
 import numpy as np

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from swarm_fmu.commands import env as env_cmd
+from swarm_fmu_runner.cli.commands import env as env_cmd
 
 BIN = Path(sys.executable).parent
 HERE = Path(__file__).resolve().parent
@@ -117,15 +117,16 @@ def test_the_ecos_cli_runs_an_fmu_with_exactly_the_env_lines(fmu_dir, tmp_path):
 
 
 @pytest.mark.parametrize("preload", [False, True], ids=["nothing", "libpython-only"])
-def test_what_the_env_lines_are_for(fmu_dir, tmp_path, preload):
-    """Without libpython preloaded the host dies and writes nothing. libpython alone is enough for
-    these FMUs (each bundles pythonfmu and the core); PYTHONPATH only adds the environment's packages."""
+def test_the_env_lines_are_no_longer_needed(fmu_dir, tmp_path, preload):
+    """The FMUs' native loader finds and loads libpython itself (recorded at build time): the host
+    runs with nothing set, and a preloaded libpython changes nothing (tests/fmus/hosting has the
+    whole host matrix)."""
     exe, clean = _ecos_cli(tmp_path)
     setup = f"export LD_PRELOAD={env_cmd.libpython()}" if preload else "true"
     p = subprocess.run(["bash", "-c", _script(exe, fmu_dir / "SatelliteDynamics.fmu", setup)], cwd=tmp_path,
                        env=clean, capture_output=True, text=True, timeout=120)
-    assert (p.returncode == 0) == preload, p.stdout + p.stderr
-    assert (tmp_path / "SatelliteDynamics.csv").exists() == preload
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert (tmp_path / "SatelliteDynamics.csv").exists()
 
 
 def test_the_closed_loop_in_three_proxyfmu_processes_equals_swarm_run(fmu_dir, ours, tmp_path):

@@ -43,7 +43,7 @@ def test_a_finished_run_reads_strictly(paper_run):
     summary, meta = strict_read(paper_run[0])
     assert meta["swarm_fmu_status"]["status"] == "ok"
     assert summary.statistics.message_end_time == 8_000_000_000
-    assert summary.statistics.attachment_count == 1 and summary.statistics.metadata_count == 2
+    assert summary.statistics.attachment_count == 2 and summary.statistics.metadata_count == 2   # scenario, effective
 
 
 def test_a_run_that_failed_midway_reads_strictly(failed_run):

@@ -16,7 +16,7 @@ Tolerances, and why they are tight enough:
 """
 import pytest
 
-from swarm_fmu.runs import swarm_floor, worst
+from swarm_fmu_runner.reproduce.measures import swarm_floor, worst
 
 TOLS = ("1.0", "0.1", "0.01")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from swarm_fmu import plots, read_mcap
-from swarm_fmu.cli import main
+from swarm_fmu_runner.cli.swarm_fmu import main
 
 
 def png_size(path: Path):

@@ -148,7 +148,7 @@ def test_ring_64_scenario():
 
 
 def test_ring_64_runs_on_both_engines(tmp_path, fmu_dir):
-    from swarm_fmu_runner.cli import main
+    from swarm_fmu_runner.cli.swarm_run import main
     for engine in ("direct", "fmu"):
         out = tmp_path / f"{engine}.mcap"
         assert main([str(RING), "--engine", engine, "--set", "simulation.t_end=0.05", "-o", str(out), "-q",

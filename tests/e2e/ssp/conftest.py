@@ -18,14 +18,15 @@ def paper20():
 
 @pytest.fixture(scope="session")
 def archive(paper20, fmu_dir, tmp_path_factory):
-    from swarm_fmu.ssp.archive import export_ssp
+    from swarm_fmu_runner.ssp_export import export_ssp
     return export_ssp(paper20, tmp_path_factory.mktemp("ssp") / "paper20.ssp", fmu_dir=fmu_dir).path
 
 
 def _swarm_run(scenario, wrap_network=None):
     """swarm-run's trajectory: its master (swarm_fmu_runner.master.run) on the direct engine,
     bit-identical to the FMU engine; rows t_0 .. t_N in the state_record() columns."""
-    from swarm_fmu_runner.build_run import make_network, make_plant
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     rows = []
 
@@ -60,7 +61,7 @@ def run_master():
 def _master_run(archive, coupling, n_steps):
     """Our fmpy master over the archive: rows t_0 .. t_N in the state_record() columns."""
     from swarm_fmu.ssp.compare import state_record
-    from swarm_fmu.ssp.master import SspMaster
+    from swarm_fmu_runner.ssp_master import SspMaster
     m = SspMaster(archive, coupling)
     try:
         return m.run(n_steps, state_record(m.wiring))
@@ -82,14 +83,14 @@ def ordered(archive, paper20):
 
 @pytest.fixture(scope="session")
 def tool_run(archive, paper20, tmp_path_factory):
-    """tool_run(name) -> (rows t_1 .. t_N, parameters read back): `python -m swarm_fmu.ssp.tools`
+    """tool_run(name) -> (rows t_1 .. t_N, parameters read back): `python -m swarm_fmu_runner.ssp_tools`
     in a subprocess, once per tool per session."""
     cache = {}
 
     def get(tool):
         if tool not in cache:
             out = tmp_path_factory.mktemp(tool) / f"{tool}.npz"
-            cmd = [sys.executable, "-m", "swarm_fmu.ssp.tools", tool, str(archive),
+            cmd = [sys.executable, "-m", "swarm_fmu_runner.ssp_tools", tool, str(archive),
                    str(paper20.simulation.n_steps), str(out)]
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
             assert proc.returncode == 0, f"{tool} run failed ({proc.returncode}):\n{proc.stderr[-3000:]}"

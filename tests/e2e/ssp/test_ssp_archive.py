@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from swarm_fmu.cli import main as swarm_fmu
+from swarm_fmu_runner.cli.swarm_fmu import main as swarm_fmu
 from swarm_fmu.scenario.loader import load_scenario
-from swarm_fmu.ssp import network_tables
+from swarm_fmu.network import tables as network_tables
 from swarm_fmu.ssp.read import SspError, read_ssp
 from swarm_fmu.ssp.ssd import NS
-from swarm_fmu.ssp.wiring import swarm_wiring
+from swarm_fmu.wiring import swarm_wiring
 
 DATA = Path(__file__).parent / "data"
 PAPER = Path(__file__).resolve().parents[3] / "scenarios" / "paper.yaml"
@@ -166,7 +166,7 @@ def test_read_ssp_lists_every_problem_of_a_broken_archive(archive, tmp_path):
 
 
 def test_satellite_names_that_are_not_identifiers_are_quoted_in_the_network_fmu(fmu_dir, tmp_path):
-    from swarm_fmu.ssp.archive import export_ssp
+    from swarm_fmu_runner.ssp_export import export_ssp
     sc = load_scenario(DATA / "pair_hyphen.yaml")
     res = export_ssp(sc, tmp_path / "pair.ssp", fmu_dir=fmu_dir)
     assert (res.components, res.connections) == (6, 52)

@@ -8,9 +8,9 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.validation import validate_fmu
 
-from swarm_fmu.ssp import network_tables
+from swarm_fmu.network import tables as network_tables
 from swarm_fmu_fmus.swarm_fmu_network import SwarmNetwork
-from swarm_fmu_runner.build_run import make_network
+from swarm_fmu.network.make import make_network
 from swarm_fmu_runner.fmi import Fmu, Instance
 
 H = 0.01
@@ -39,6 +39,7 @@ def rows(network, k, s):
 def new_slave(tables_dir, start_time=0.0):
     net = SwarmNetwork(instance_name="net", resources=str(tables_dir))
     net.setup_experiment(start_time, None, None)
+    net.enter_initialization_mode()
     net.exit_initialization_mode()
     return net
 
@@ -108,8 +109,9 @@ def test_slave_state_round_trips_through_json(tables_dir):
 @pytest.mark.parametrize("t,h", [(0.005, H), (0.0, 2 * H), (H, H)])
 def test_slave_refuses_steps_off_its_grid(tables_dir, t, h):
     net = new_slave(tables_dir)
-    assert net.do_step(t, h) is False
-    assert net.do_step(0.0, H) is True      # and stays usable
+    assert net.do_step(t, h) is False       # refused: the instance is in FMI's Error state
+    assert net.do_step(0.0, H) is False     # and stays there (only get, reset, free allowed)
+    assert new_slave(tables_dir).do_step(0.0, H) is True
 
 
 def test_slave_refuses_to_step_past_its_tables(tables_dir, paper20):
@@ -138,25 +140,6 @@ def network_fmu(tables_dir, tmp_path_factory):
 
 def test_fmpy_validation_of_the_network_fmu_is_clean(network_fmu):
     assert validate_fmu(str(network_fmu[0])) == []
-
-
-def test_the_fmu_falls_back_to_its_bundled_network_module(network_fmu, monkeypatch, paper20):
-    # another FMU's bundled swarm_fmu package (core only) may own the name in the host
-    import sys
-    from swarm_fmu_fmus.swarm_fmu_network import _network_module
-    bundled = lambda: [m for m in sys.modules if m.startswith("swarm_fmu_bundled")]
-    monkeypatch.setitem(sys.modules, "swarm_fmu.network", None)       # the import now fails
-    try:
-        module = _network_module(network_fmu[1].unzipdir / "resources")
-        assert module.__name__ == "swarm_fmu_bundled.network"
-        assert module.__file__.startswith(str(network_fmu[1].unzipdir))
-        t = network_tables.network_tables(paper20)
-        net = module.Network(4, t["senders"], t["receivers"], H, t["delay"], t["k_i"], t["k_j"], t["k_s"])
-        s = random_s(random.Random(1))
-        assert rows(net, 0, s) == rows(make_network(paper20), 0, s)
-    finally:
-        for name in bundled():
-            del sys.modules[name]
 
 
 def test_model_structure_declares_the_direct_feedthrough(network_fmu):

@@ -110,7 +110,7 @@ def test_zero_delay_link_through_the_network_fmu_is_bit_identical_to_swarm_run(
         fmu_dir, tmp_path, run_swarm, run_master):
     # two satellites, names quoted in the network FMU, one zero-delay link: s_j(t_k) of the same
     # step reaches the receiver through the network FMU's direct feedthrough
-    from swarm_fmu.ssp.archive import export_ssp
+    from swarm_fmu_runner.ssp_export import export_ssp
     sc = load_scenario(DATA / "pair_hyphen.yaml")
     archive = export_ssp(sc, tmp_path / "pair.ssp", fmu_dir=fmu_dir).path
     assert np.array_equal(run_master(archive, "ordered", sc.simulation.n_steps), run_swarm(sc))
@@ -120,7 +120,7 @@ def test_link_and_actuator_faults_go_into_the_archive_and_give_swarm_runs_result
         fmu_dir, tmp_path, run_swarm, run_master):
     # packet loss, jitter, a drop-out, a silent sender (rebuilt by the network FMU from the same
     # seed) and an actuator bias (a dynamics parameter)
-    from swarm_fmu.ssp.archive import export_ssp
+    from swarm_fmu_runner.ssp_export import export_ssp
     sc = load_scenario(DATA / "trio_faults.yaml")
     archive = export_ssp(sc, tmp_path / "trio.ssp", fmu_dir=fmu_dir).path
     ours = run_swarm(sc)

@@ -47,7 +47,7 @@ def python_env(tmp):
 
 def plain_env(tmp, **extra):
     """A plain environment, as a user's shell or a tool's menu starts a program."""
-    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8",
+    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", str(Path.home())), "LANG": "C.UTF-8",
             "TMPDIR": str(tmp), **extra}
 
 

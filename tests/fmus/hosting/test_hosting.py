@@ -104,7 +104,7 @@ def run_chost(chost, specs, tmp, *flags, env=None):
 
 
 def plain_env(tmp, **extra):
-    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root"), "LANG": "C.UTF-8",
+    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": os.environ.get("HOME", str(Path.home())), "LANG": "C.UTF-8",
             "TMPDIR": str(tmp), **extra}
 
 

@@ -24,7 +24,7 @@ def sweep_file(tmp_path):
 @pytest.fixture
 def swarm_run():
     """swarm_run(*argv) -> exit code of `swarm-run argv` in this process."""
-    from swarm_fmu_runner.cli import main
+    from swarm_fmu_runner.cli.swarm_run import main
     return lambda *argv: main([str(a) for a in argv])
 
 

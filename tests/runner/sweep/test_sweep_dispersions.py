@@ -7,7 +7,7 @@ import pytest
 
 from swarm_fmu.scenario import load_scenario, ScenarioError
 from swarm_fmu.scenario.draws import Draw, inertia_ok, random_mrp, scale_dJ, scale_moments, stream
-from swarm_fmu_runner.sweep_plan import Planner, PlanError
+from swarm_fmu_runner.sweep.plan import Planner, PlanError
 
 
 def physical(J):

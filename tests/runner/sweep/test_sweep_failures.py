@@ -72,7 +72,7 @@ def _wait_for(path, timeout=60):
 def test_ctrl_c_keeps_every_finished_run_and_their_table(sweep_file, fmu_dir, tmp_path, workers, sig, code):
     out = tmp_path / "out"
     path = sweep_file("runs: 40\nseed: 1\ndisperse:\n  - attitude: uniform\n", t_end=2)
-    p = subprocess.Popen([sys.executable, "-m", "swarm_fmu_runner.cli", str(path), "--workers", str(workers),
+    p = subprocess.Popen([sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(path), "--workers", str(workers),
                           "-o", str(out), "--fmu-dir", str(fmu_dir), "-q"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                          preexec_fn=_default_sigint)

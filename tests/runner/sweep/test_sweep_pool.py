@@ -2,12 +2,12 @@
 import numpy as np
 
 from swarm_fmu.scenario import load_scenario
-from swarm_fmu_runner.build_run import make_network
+from swarm_fmu.network.make import make_network
 from swarm_fmu_runner.fmi import FmuError
 from swarm_fmu_runner.master import run
 from swarm_fmu_runner.plant_fmu import FmuPlant
 from swarm_fmu_runner.sinks import SummarySink
-from swarm_fmu_runner.sweep_worker import PlantPool, PooledFmuPlant, measure, _settling
+from swarm_fmu_runner.sweep.worker import PlantPool, PooledFmuPlant, measure
 from swarm_fmu.analysis import settling_time
 
 PAPER = "scenarios/paper-nolimit.yaml"
@@ -50,18 +50,6 @@ def test_reset_instances_match_fresh_ones_bit_for_bit(fmu_dir):
         assert pool.created == 9 and pool.reused == 9 * 11 and pool.dropped == 0
     finally:
         pool.close()
-
-
-def test_vectorised_settling_is_analysis_settling_time():
-    rng = np.random.default_rng(0)
-    t = np.arange(50) * 0.1
-    err = np.abs(rng.normal(0, 1, (50, 6))) * np.exp(-t)[:, None]
-    err[:, 4] = 0.0                           # never above
-    err[-1, 5] = 9.0                          # above at the end: not settled
-    for tol in (0.01, 0.1, 0.5):
-        got = _settling(t, err, tol)
-        want = [settling_time(t, err[:, c], tol) for c in range(6)]
-        assert list(got) == [np.inf if w is None else w for w in want]
 
 
 def test_measure_takes_the_worst_over_satellites_and_pairs(fmu_dir):

@@ -8,8 +8,8 @@ import pytest
 from swarm_fmu import read_mcap
 from swarm_fmu.scenario import load_scenario
 from swarm_fmu.scenario.draws import stream
-from swarm_fmu_runner.sweep import main as sweep_main
-from swarm_fmu_runner.sweep_plan import Planner, run_seed
+from swarm_fmu_runner.cli.swarm_run import main as sweep_main
+from swarm_fmu_runner.sweep.plan import Planner, run_seed
 
 SWEEP = """\
 runs: 4
@@ -52,7 +52,7 @@ def test_run_k_alone_reproduces_row_k(sweep_file, fmu_dir, tmp_path, swarm_run, 
     full = table(out / "summary.csv")
     first = pd.read_csv(out / "summary.csv")
     mcap2 = read_mcap(out / "run-0002.mcap")["/sat/sat2/state"]
-    # --set sweep.only=K (swarm-run as it is) and --run-index K (python -m swarm_fmu_runner.sweep)
+    # --set sweep.only=K (swarm-run as it is) and --run-index K (swarm-run --run-index)
     assert swarm_run(path, "--set", "sweep.only=2", "-o", out, "--fmu-dir", fmu_dir, "-q") == 0
     only = table(out / "summary-only.csv")
     pd.testing.assert_frame_equal(only.reset_index(drop=True), full.iloc[[2]].reset_index(drop=True),

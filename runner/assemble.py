@@ -1,0 +1,178 @@
+"""One run, assembled in one place: scenario -> plant, network, sinks, log -> an Outcome.
+
+Every way of running a scenario goes through :func:`execute`: ``swarm-run`` (which prints the
+summary table), a sweep's run (``sweep.worker``, which measures the row) and the
+reproduction (``run_case``, which returns every measure). So every MCAP carries the same
+metadata and the same attachments: ``scenario.yaml`` (the file as written) and
+``effective.yaml`` (the merged document after ``extends`` and ``--set``, the one that re-makes
+the run).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from swarm_fmu.analysis import pair_angles_deg_array, settling_time
+from swarm_fmu.network.make import make_network
+
+from .fmi import FmuError
+from .master import Progress, run
+from .signals import Interrupted
+from .plant import Plant
+from .sinks import McapSink, SummarySink
+
+
+def make_plant(scenario, engine: str, fmu_dir=None) -> Plant:
+    """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct"."""
+    if engine == "direct":
+        from .plant_direct import DirectPlant
+        return DirectPlant(scenario)
+    from swarm_fmu_fmus.build import ensure_built
+    from .plant_fmu import FmuPlant
+    return FmuPlant(scenario, ensure_built(fmu_dir))
+
+
+class SetupError(Exception):
+    """The plant or the network could not be set up; nothing was written."""
+
+
+@dataclass
+class Outcome:
+    """How a run ended: ``status`` ok | failed | interrupted, with the run's summary sink."""
+    status: str
+    message: str
+    summary: SummarySink
+    log: Path | None            #: the final MCAP (<name>.mcap, .failed.mcap or .interrupted.mcap)
+    wall_s: float
+    interrupt: BaseException | None = None   #: the Interrupted / KeyboardInterrupt that stopped it
+
+    @property
+    def t_reached(self) -> float:
+        return max(self.summary.steps - 1, 0) * self.summary.h
+
+
+def metadata(scenario, engine: str, extra: dict | None = None) -> dict[str, str]:
+    """The MCAP's ``swarm_fmu`` metadata record of a run."""
+    import swarm_fmu
+    sim = scenario.simulation
+    meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
+            "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
+            "log_every": str(sim.log_every), "substeps": str(sim.substeps),
+            "overrides": " ".join(scenario.overrides)}
+    meta.update({k: str(v) for k, v in (extra or {}).items()})
+    return meta
+
+
+def attachments(scenario) -> list[tuple[str, bytes, str]]:
+    return [("scenario.yaml", scenario.source_text.encode("utf-8"), "application/yaml"),
+            ("effective.yaml", (scenario.effective_text or scenario.source_text).encode("utf-8"),
+             "application/yaml")]
+
+
+def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None):
+    from swarm_fmu.mcaplog.writer import McapRecorder
+    return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
+                        links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
+                        metadata=metadata(scenario, engine, extra_meta), attachments=attachments(scenario))
+
+
+def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
+            extra_meta: dict | None = None, stop=None, progress: Progress | None = None) -> Outcome:
+    """Set up, run and log one scenario; never raises for a run that fails or is interrupted
+    (the Outcome says so). Raises SetupError if the plant or network cannot be made (nothing
+    written then). ``plant``: a ready plant to use (the sweep's pooled one); it is closed at
+    the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
+    t0 = time.perf_counter()
+    try:
+        network = make_network(scenario)
+        if plant is None:
+            plant = make_plant(scenario, engine, fmu_dir)
+    except Exception as e:
+        if plant is not None:
+            plant.close()
+        raise SetupError(str(e)) from e
+    summary = SummarySink(scenario)
+    rec = None
+    try:
+        if out is not None:
+            rec = open_recorder(scenario, out, engine, extra_meta)
+    except BaseException:
+        plant.close()
+        raise
+    sinks = ([McapSink(rec, scenario.simulation.log_every, scenario.simulation.n_steps)] if rec else [])
+    sinks += [summary] + ([stop] if stop is not None else [])     # stop last: step k is logged
+    status, message, interrupt = "ok", "", None
+    try:
+        run(scenario, plant, network, sinks, progress)
+    except FmuError as e:
+        status, message = "failed", str(e)
+    except Interrupted as e:
+        status, message, interrupt = "interrupted", str(e), e
+    except KeyboardInterrupt as e:     # SIGINT through a handler installed by someone else
+        status, message, interrupt = "interrupted", "interrupted by SIGINT", e
+    except Exception as e:             # a bug, not bad input: keep the log, say what happened
+        status, message = "failed", f"internal error: {e!r}"
+    except BaseException as e:         # e.g. SystemExit from a SIGTERM handler: close, then stop
+        status, message, interrupt = "interrupted", f"interrupted ({type(e).__name__})", e
+    finally:
+        final = None
+        try:
+            if rec is not None:
+                final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
+        finally:
+            plant.close()              # an instance that went fatal is left alone (fmi.Instance)
+    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt)
+
+
+# ---- the reproduction's measures of one run -------------------------------------------------
+
+FLOOR_WINDOW_S = 10.0   #: the floor is the max error over [t_end - 10 s, t_end]
+
+
+def _measures(t, err, tolerances, floor_from):
+    tail = err[t >= floor_from]
+    return {"settling": {repr(float(tol)): settling_time(t, err, tol) for tol in tolerances},
+            "final_deg": float(err[-1]), "floor_deg": float(np.max(tail)) if tail.size else math.nan,
+            "floor_median_deg": float(np.median(tail)) if tail.size else math.nan,
+            "peak_deg_after_1s": float(np.max(err[t >= 1.0])) if np.any(t >= 1.0) else math.nan,
+            "iae_deg_s": float(np.sum(0.5 * (err[1:] + err[:-1]) * np.diff(t))) if err.size > 1 else 0.0}
+
+
+def run_case(scenario_path, overrides=(), out: Path | None = None, engine: str = "direct",
+             tolerances=None, floor_window: float = FLOOR_WINDOW_S) -> dict:
+    """Run one scenario; returns its measures (plain JSON-able dict).
+
+    For every satellite and pair: the settling time at each tolerance computed on EVERY step
+    (not the decimated log), the final error, the error floor (max, and median, over the last
+    `floor_window` seconds), the integral of the error (IAE, deg s), and per satellite the
+    share of steps in which the commanded torque exceeded the limit. `tolerances` defaults to
+    the scenario's `simulation.tolerances_deg`; with `out` the MCAP is written as swarm-run does.
+    """
+    from swarm_fmu.scenario.loader import load_scenario
+    sc = load_scenario(scenario_path, overrides=list(overrides))
+    sim = sc.simulation
+    tolerances = tuple(tolerances or sim.tolerances_deg)
+    res = execute(sc, Path(out) if out is not None else None, engine)
+    if res.interrupt is not None:
+        raise res.interrupt
+    status = "ok" if res.status == "ok" else f"failed: {res.message}"
+    summary = res.summary
+    n = summary.steps
+    t = summary.t[:n]
+    floor_from = sim.t_end - floor_window
+    sats = {}
+    for i, name in enumerate(summary.names):
+        m = _measures(t, summary.theta[:n, i], tolerances, floor_from)
+        m["saturated_share"] = summary.saturated[i] / max(n, 1)
+        m["peak_torque_cmd"] = summary.peak[i]
+        sats[name] = m
+    theta_ij = pair_angles_deg_array(summary.sigma[:n])
+    pairs = {p: _measures(t, theta_ij[:, j], tolerances, floor_from) for j, p in enumerate(summary.pairs)}
+    return {"scenario": sc.name, "overrides": list(overrides), "h": sim.h, "t_end": sim.t_end,
+            "engine": engine, "status": status, "warnings": list(sc.warnings), "steps": n,
+            "wall_s": res.wall_s, "tolerances": [float(x) for x in tolerances], "satellites": sats,
+            "pairs": pairs, "mcap": str(res.log) if res.log is not None else None}

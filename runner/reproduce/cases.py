@@ -1,0 +1,156 @@
+"""What `make reproduce` runs: the paper's cases (logged to MCAP) and the sweeps that explain them.
+
+A Job is one scenario file plus `--set` overrides. Cases are the scenario files in
+scenarios/ (each with an MCAP in out/reproduce/); sweeps vary one thing of Scenario 1
+(and of its no-coordination variant) and keep only the measures. Every run uses the
+direct engine (bit-identical to the FMU engine and ~2x faster; one FMU-engine run of
+Scenario 1 checks that here too).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+#: every settling time is computed at these (deg); the paper's tolerance is not stated,
+#: the scenario files use 1, 0.1, 0.01 and the tolerance figure uses the whole list
+TOLERANCES = (1.0, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.003)
+MAIN_TOLS = (1.0, 0.1, 0.01)
+
+CASES = ("paper", "paper-dist2", "paper-ab", "paper-k0", "paper-k3-2", "paper-k6-3", "paper-k6-4", "paper-h1ms")
+U_MAX = (1, 2, 3, 4, 5, 10, 20, 50, None)          #: N m; None = no limit
+STEPS = (0.02, 0.01, 0.005, 0.002, 0.001)           #: s
+D0_SCALE = (0.5, 1, 2, 4)
+K_I = (0, 0.3, 1, 3, 6)       #: k^i with k^j = (2/3) k^i (the paper's 6/4 and 3/2); 0 = no links (paper-k0)
+LONG_T = 300.0      #: coordinated saturated sweeps run to 300 s: at |u| <= 1 they do not settle within 100 s
+
+
+@dataclass(frozen=True)
+class Job:
+    key: str                       #: unique id; for cases also the MCAP stem
+    group: str                     #: case | umax | h | d0 | dist2-d0 | engine
+    scenario: str                  #: scenario file name in scenarios/
+    overrides: tuple = ()
+    param: object = None           #: the swept value (None = not a sweep / no limit)
+    mcap: bool = False
+    engine: str = "direct"
+    meta: dict = field(default_factory=dict, hash=False, compare=False)
+    folder: Path = Path("scenarios")   #: where the scenario files are (passed in, never guessed)
+
+    @property
+    def path(self) -> Path:
+        return Path(self.folder) / self.scenario
+
+    def cost(self) -> float:
+        """Relative cost (simulated steps, FMU engine 2x) to schedule the longest jobs first."""
+        h, t_end = 0.01, 100.0
+        for ov in self.overrides:
+            k, v = ov.split("=", 1)
+            if k == "simulation.h":
+                h = float(v)
+            elif k == "simulation.t_end":
+                t_end = float(v)
+        if "h1ms" in self.scenario:
+            h = 0.001
+        return t_end / h * (2.0 if self.engine == "fmu" else 1.0) * (1.3 if self.mcap else 1.0)
+
+
+def d0_overrides(folder, scenario_file: str, scale: float, base_file: str | None = None) -> tuple:
+    """--set strings giving every satellite scale x its `auto` d0 (of `base_file` if given)."""
+    from swarm_fmu.scenario.loader import load_scenario
+    sc = load_scenario(Path(folder) / (base_file or scenario_file))
+    return tuple(f"satellites.{s.name}.controller.d0={s.controller.d0 * scale!r}" for s in sc.satellites)
+
+
+def _limit(u) -> str:
+    return "controller.u_max=null" if u is None else f"controller.u_max={float(u)!r}"
+
+
+def case_jobs(folder) -> list[Job]:
+    jobs = []
+    for name in CASES:
+        for nolimit in (False, True):
+            stem = name.replace("paper", "paper-nolimit", 1) if nolimit else name
+            jobs.append(Job(stem, "case", f"{stem}.yaml", mcap=True, meta={"base": name, "limited": not nolimit}))
+    return jobs
+
+
+def sweep_jobs(folder) -> list[Job]:
+    jobs = []
+    long = f"simulation.t_end={LONG_T!r}"
+    for base in ("paper", "paper-k0"):       # without coordination everything settles within 100 s
+        for u in U_MAX:
+            ov = (_limit(u),) + ((long,) if base == "paper" else ())
+            jobs.append(Job(f"umax:{base}:{u}", "umax", f"{base}.yaml", ov, u, meta={"base": base}))
+    for limited in (True, False):            # the paper's 100 s: does anything settle at any h?
+        base = "paper" if limited else "paper-nolimit"
+        for h in STEPS:
+            jobs.append(Job(f"h:{base}:{h}", "h", f"{base}.yaml", (f"simulation.h={h!r}",), h,
+                            meta={"base": base, "limited": limited}))
+    for base in ("paper", "paper-k0", "paper-nolimit", "paper-nolimit-k0"):
+        limited = "nolimit" not in base
+        for sc in D0_SCALE:
+            ov = d0_overrides(folder, f"{base}.yaml", sc) + ((long,) if limited else ())
+            jobs.append(Job(f"d0:{base}:{sc}", "d0", f"{base}.yaml", ov, sc, meta={"base": base, "limited": limited}))
+    for limited in (True, False):           # coordination strength with and without the limit
+        base = "paper" if limited else "paper-nolimit"
+        for ki in K_I:
+            if ki == 0:
+                jobs.append(Job(f"ki:{base}:0", "ki", f"{base}-k0.yaml", (long,) if limited else (), 0.0,
+                                meta={"base": base}))
+                continue
+            ov = (f"network.link_defaults.k_i={float(ki)!r}",
+                  f"network.definitions.k212={2 * ki / 3:.6g}*(mod(t, 7) <= 6)") + ((long,) if limited else ())
+            jobs.append(Job(f"ki:{base}:{ki}", "ki", f"{base}.yaml", ov, float(ki), meta={"base": base}))
+    # the doubled disturbances met by Scenario 1's unchanged switching gain (no retuning)
+    for base in ("paper-dist2", "paper-nolimit-dist2"):
+        jobs.append(Job(f"dist2-d0:{base}", "dist2-d0", f"{base}.yaml", d0_overrides(folder, f"{base}.yaml", 1.0, "paper.yaml"),
+                        meta={"base": base}))
+    jobs.append(Job("engine:paper:fmu", "engine", "paper.yaml", engine="fmu"))
+    return jobs
+
+
+def all_jobs(folder) -> list[Job]:
+    """Every run of the reproduction, its scenario files in ``folder`` (the repository's scenarios/)."""
+    return [dataclasses.replace(j, folder=Path(folder)) for j in case_jobs(folder) + sweep_jobs(folder)]
+
+
+def signature(job: Job) -> str:
+    """What determines a run's measures: the validated scenario without its name, description,
+    output and log decimation, the network evaluated on the time grid, and the engine."""
+    import hashlib
+    import numpy as np
+    from swarm_fmu.scenario.loader import load_scenario
+    sc = load_scenario(job.path, job.overrides)
+    sim = sc.simulation
+    h = hashlib.sha256(repr((sc.satellites, sc.reference, sim.t_end, sim.h, sim.substeps, sim.seed,
+                             getattr(sc, "faults", None), job.engine)).encode())
+    ev = sc.network.evaluate(sim.times())
+    for k in sorted(ev):
+        h.update(k.encode() + np.ascontiguousarray(ev[k]).tobytes())
+    return h.hexdigest()
+
+
+def dedupe(jobs):
+    """(jobs to run, {key of a duplicate: key of the job whose run it is}).
+
+    Jobs that write an MCAP always run (their log carries their own scenario name); the others
+    reuse an identical run, preferably one of those."""
+    first, aliases, order = {}, {}, sorted(jobs, key=lambda j: not j.mcap)
+    for j in order:
+        sig = signature(j)
+        if sig in first and not j.mcap:
+            aliases[j.key] = first[sig].key
+        else:
+            first.setdefault(sig, j)
+    return [j for j in jobs if j.key not in aliases], aliases
+
+
+#: the paper's figures: (file stem, which paper figures, title, cases overlaid)
+PAPER_FIGURES = (
+    ("fig03-04", "Figs. 3-4", "Scenario 1", ("paper", "paper-h1ms")),
+    ("fig05-06", "Figs. 5-6", "Scenario 1 vs disturbances x 2", ("paper", "paper-dist2")),
+    ("fig07-08", "Figs. 7-8", "a = 0.6, b = 0.8 vs a = 1.2, b = 1.6", ("paper", "paper-ab")),
+    ("fig09-10", "Figs. 9-10", "weights k^i, k^j", ("paper-k0", "paper-k3-2", "paper-k6-3", "paper-k6-4")),
+)

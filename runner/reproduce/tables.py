@@ -1,0 +1,144 @@
+"""The measured numbers of `make reproduce` as Markdown tables (docs/reproduction-tables.md).
+
+Every number here comes from out/reproduce/results.json of the same run; docs/reproduction.md
+quotes them. Settling times are `analysis.settling_time` on every step of h; "swarm" = the
+latest over all |theta_ei| and |theta_ij|; "—" = not settled by the end of the run.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .cases import CASES, MAIN_TOLS
+from .measures import swarm_floor, swarm_settling, worst
+
+
+def _t(x) -> str:
+    return "—" if x is None else f"{x:.2f}"
+
+
+def _g(x) -> str:
+    return f"{x:.3g}"
+
+
+def _sat(r) -> str:
+    return f"{100 * np.mean([m['saturated_share'] for m in r['satellites'].values()]):.0f} %"
+
+
+def cases_table(results) -> str:
+    tols = " / ".join(f"{t:g}" for t in MAIN_TOLS)
+    out = [f"| case | h (s) | θ_e settles to {tols} deg (s) | θ_ij settles to {tols} deg (s) "
+           "| θ_e floor (deg) | θ_ij floor (deg) | θ_ij IAE, mean over pairs (deg s) | steps saturated |",
+           "|---|---|---|---|---|---|---|---|"]
+    for name in CASES:
+        for key in (name, name.replace("paper", "paper-nolimit", 1)):
+            r = results[key]
+            e = " / ".join(_t(worst(r, "satellites", "settling", t)) for t in MAIN_TOLS)
+            p = " / ".join(_t(worst(r, "pairs", "settling", t)) for t in MAIN_TOLS)
+            iae = np.mean([m["iae_deg_s"] for m in r["pairs"].values()])
+            out.append(f"| `{key}` | {r['h']:g} | {e} | {p} | {_g(swarm_floor(r))} | {_g(swarm_floor(r, 'pairs'))} "
+                       f"| {iae:.0f} | {_sat(r)} |")
+    return "\n".join(out) + "\n"
+
+
+def members_table(result, tol=0.01) -> str:
+    """Settling of each satellite and pair of one run."""
+    names = list(result["satellites"]) + list(result["pairs"])
+    vals = [m["settling"][repr(float(tol))] for m in list(result["satellites"].values()) + list(result["pairs"].values())]
+    return ("| " + " | ".join(names) + " |\n|" + "---|" * len(names) + "\n| "
+            + " | ".join(_t(v) for v in vals) + " |\n")
+
+
+def sweep_table(results, group, base, param_name, tols=MAIN_TOLS) -> str:
+    rows = sorted((r for r in results.values() if r["group"] == group and r["meta"].get("base") == base),
+                  key=lambda r: (r["param"] is None, r["param"] or 0))
+    head = f"| {param_name} | t_end (s) | " + " | ".join(f"swarm settles to {t:g} deg (s)" for t in tols)
+    out = [head + " | θ_e floor (deg) | steps saturated |", "|---" * (4 + len(tols)) + "|"]
+    for r in rows:
+        p = "none" if r["param"] is None else f"{r['param']:g}"
+        cells = " | ".join(_t(swarm_settling(r, t)) for t in tols)
+        fl = _g(swarm_floor(r)) if swarm_settling(r, tols[-1]) is not None else f"({_g(swarm_floor(r))})"
+        out.append(f"| {p} | {r['t_end']:g} | {cells} | {fl} | {_sat(r)} |")
+    return "\n".join(out) + "\n"
+
+
+def tolerance_table(results, keys, tolerances) -> str:
+    out = ["| case | " + " | ".join(f"{t:g}" for t in tolerances) + " |", "|---" * (1 + len(tolerances)) + "|"]
+    for k in keys:
+        out.append(f"| `{k}` | " + " | ".join(_t(swarm_settling(results[k], t)) for t in tolerances) + " |")
+    return "\n".join(out) + "\n"
+
+
+def engine_check(results) -> str:
+    a, b = results["paper"], results["engine:paper:fmu"]
+    if b["status"] != "ok":
+        return f"Scenario 1 on the FMU engine could not be checked: {b['status']}\n"
+    same = all(a[g][n][k] == b[g][n][k] for g in ("satellites", "pairs") for n in a[g]
+               for k in ("settling", "final_deg", "floor_deg", "iae_deg_s"))
+    return (f"Scenario 1 on the FMU engine: {'identical' if same else 'DIFFERENT'} measures to the direct engine "
+            f"(wall {b['wall_s']:.1f} s FMU vs {a['wall_s']:.1f} s direct, MCAP writing included in the latter).\n")
+
+
+def remark7_fit_table(candidates, mus=(1e-1, 1e-3, 1e-5, 1e-7)) -> str:
+    from swarm_fmu.plots import remark7_data, PAPER_REMARK7_TOP
+    out = ["| a | b | α | max T_l − T_f (s), paper's axis 0–20 | max T_t − T_f (s), paper's axis 0–10 | fits both axes |",
+           "|---|---|---|---|---|---|"]
+    for a, b, al in candidates:
+        ml = max(float(np.max(d)) for _, d in remark7_data("l", a, b, al, mus).values())
+        mt = max(float(np.max(d)) for _, d in remark7_data("t", a, b, al, mus).values())
+        fit = ml <= PAPER_REMARK7_TOP["l"] and mt <= PAPER_REMARK7_TOP["t"] and ml > 10 and mt > 5
+        out.append(f"| {a:g} | {b:g} | {al:.4g} | {ml:.2f} | {mt:.2f} | {'yes' if fit else 'no'} |")
+    return "\n".join(out) + "\n"
+
+
+def identity_check(results, a="paper", b="paper-k6-4") -> str:
+    same = all(results[a][g][n] == results[b][g][n] for g in ("satellites", "pairs") for n in results[a][g])
+    return (f"`{b}` vs `{a}` (both run): {'identical measures, as they must be' if same else 'DIFFERENT (a bug)'}.\n")
+
+
+def aliases_note(results) -> str:
+    same = sorted((k, r["same_run_as"]) for k, r in results.items() if r.get("same_run_as"))
+    if not same:
+        return ""
+    return ("\nSweep points that are the same validated scenario as another job (same satellites, reference, "
+            "network on the time grid, h, t_end, engine) are run once and reported under both keys: "
+            + "; ".join(f"`{k}` = `{v}`" for k, v in same) + ".\n")
+
+
+def write_tables(results, path, tolerances, tol_keys, remark7_candidates, demand_md: str, wall: float) -> None:
+    from .figures import floor_slope
+    parts = ["# Reproduction: measured numbers\n\n",
+             "Generated by `make reproduce` (`python -m swarm_fmu_runner.reproduce`); do not edit by hand. "
+             "Every run: direct engine, RK4, settling = `analysis.settling_time` (last time above the "
+             "tolerance) on every step; floor = max error over the last 10 s of the run; \"—\" = not settled "
+             "by the end of the run; a floor in parentheses belongs to a run that has not settled. "
+             "The narrative is docs/reproduction.md.\n\n",
+             f"Wall time of the `make reproduce` that wrote this file: {wall:.0f} s.\n\n",
+             "## The paper's cases (t_end = 100 s)\n\n", cases_table(results),
+             "\nPer member, Scenario 1 without the limit, 0.01 deg:\n\n", members_table(results["paper-nolimit"]),
+             "\nPer member, no coordination without the limit, 0.01 deg:\n\n", members_table(results["paper-nolimit-k0"]),
+             "\nPer member, no coordination with |u| <= 1, 0.01 deg:\n\n", members_table(results["paper-k0"]),
+             "\n", engine_check(results), "\n", identity_check(results), "\n",
+             identity_check(results, "paper-nolimit", "paper-nolimit-k6-4"), aliases_note(results),
+             "\n## Torque-limit sweep (h = 0.01 s)\n\nScenario 1:\n\n", sweep_table(results, "umax", "paper", "u_max (N m)"),
+             "\nNo coordination:\n\n", sweep_table(results, "umax", "paper-k0", "u_max (N m)"),
+             "\n## Step-size sweep\n\nWith |u| <= 1 N m:\n\n", sweep_table(results, "h", "paper", "h (s)"),
+             "\nWithout the limit:\n\n", sweep_table(results, "h", "paper-nolimit", "h (s)"),
+             f"\nLeast-squares fit of the floor without the limit: floor ~ h^{floor_slope(results):.2f}. Median "
+             "|θ_e| over the last 10 s (max over satellites): "
+             + ", ".join(f"h = {r['param']:g}: {max(m['floor_median_deg'] for m in r['satellites'].values()):.2g} deg"
+                         for r in sorted((r for r in results.values() if r['group'] == 'h'
+                                          and r['meta']['base'] == 'paper-nolimit'), key=lambda r: r['param']))
+             + ".\n",
+             "\n## Coordination weight (k^i on every link, k^j = 2/3 k^i, h = 0.01 s)\n\nWith |u| <= 1 N m:\n\n",
+             sweep_table(results, "ki", "paper", "k^i"),
+             "\nWithout the limit:\n\n", sweep_table(results, "ki", "paper-nolimit", "k^i"),
+             "\n## Switching-gain sweep (d0 × the `d0: auto` default, h = 0.01 s)\n"]
+    for base in ("paper-nolimit", "paper-nolimit-k0", "paper", "paper-k0"):
+        parts += [f"\n`{base}`:\n\n", sweep_table(results, "d0", base, "d0 scale")]
+    parts += ["\n## Disturbances × 2 with Scenario 1's switching gain (d0 not recomputed)\n\n",
+              tolerance_table(results, ["dist2-d0:paper-dist2", "dist2-d0:paper-nolimit-dist2"], MAIN_TOLS),
+              "\n## Tolerance choice (swarm settling, s)\n\n", tolerance_table(results, tol_keys, tolerances),
+              "\n## Remark 7 (Figs. 1-2): which a, b, α fit the paper's axes\n\n", remark7_fit_table(remark7_candidates),
+              "\n## What the sliding manifold demands at t = 0 (Scenario 1, |u_k| <= 1 N m)\n\n", demand_md]
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("".join(parts))

@@ -1,0 +1,196 @@
+"""One run of a sweep, where it executes: in this process (serial) or in a Dask worker.
+
+Worker-side cache: ``_POOLS``, a module-level dict keyed by (FMU build hash, FMU folder), holds
+a :class:`PlantPool` per build: the .fmu files extracted once, and every FMI instance made so
+far, keyed by (model, instance name). A run takes its instances from the pool; an instance
+used before is ``fmi2Reset`` (pythonfmu re-creates the slave object) and then set up and
+parameterised exactly like a fresh one, which gives bit-identical results
+(tests/runner/sweep/test_sweep_pool.py). A process therefore instantiates each (model, name) once,
+instead of 2n + 1 instances per run (each instantiation leaks 10-40 KB, and fmpy crashes after
+~1000 re-instantiations). An instance that returned fmi2Fatal is dropped, never freed.
+"""
+from __future__ import annotations
+
+import atexit
+import json
+import math
+import os
+import shutil
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swarm_fmu.analysis import relative_angle_deg
+
+from swarm_fmu.analysis import settling_times
+
+from ..fmi import Fmu, Instance
+from ..plant_fmu import FmuPlant
+from ..signals import deferred_signals
+
+PAIR_CHUNK = 256          #: pairs measured at once (bounds the memory of the pair measures)
+_POOLS: dict = {}
+
+
+class PlantPool:
+    """Extracted FMUs and reusable instances of one FMU build."""
+
+    def __init__(self, fmu_paths: dict):
+        from fmpy import extract
+        self.dir = Path(tempfile.mkdtemp(prefix="swarm_fmu_pool_"))
+        self.fmus = {name: Fmu(extract(str(p), str(self.dir / name))) for name, p in fmu_paths.items()}
+        self.free: dict = {}
+        self.created = self.reused = self.dropped = 0
+
+    def take(self, model: str, name: str) -> Instance:
+        inst = self.free.pop((model, name), None)
+        if inst is not None:
+            try:
+                inst.reset()
+                self.reused += 1
+                return inst
+            except Exception:            # a reset that fails: leave it alone, make a new one
+                self.dropped += 1
+        self.created += 1
+        return Instance(self.fmus[model], name)
+
+    def give_back(self, inst: Instance):
+        if inst.fatal or inst._c is None:
+            self.dropped += 1            # fatal: freeing it would double-free inside pythonfmu
+            return
+        self.free[(inst.fmu.md.modelName, inst.name)] = inst
+
+    def close(self):
+        for inst in self.free.values():
+            inst.terminate_and_free()
+        self.free.clear()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def pool_for(fmu_paths: dict) -> PlantPool:
+    folder = Path(next(iter(fmu_paths.values()))).parent
+    marker = folder / "BUILD-HASH"
+    key = (marker.read_text().strip() if marker.exists() else "", str(folder.resolve()))
+    if key not in _POOLS:
+        if not _POOLS:
+            atexit.register(close_pools)
+        _POOLS[key] = PlantPool(fmu_paths)
+    return _POOLS[key]
+
+
+def close_pools():
+    while _POOLS:
+        _POOLS.popitem()[1].close()
+
+
+class PooledFmuPlant(FmuPlant):
+    """FmuPlant whose instances come from (and go back to) a PlantPool."""
+
+    def __init__(self, scenario, fmu_paths: dict, pool: PlantPool):
+        self._pool = pool
+        self.instances = []
+        try:
+            super().__init__(scenario, fmu_paths)
+        except BaseException:
+            self.close()
+            raise
+
+    def _new(self, fmu, name, params):
+        inst = self._pool.take(fmu.md.modelName, name)
+        self.instances.append(inst)
+        inst.setup(0.0)
+        inst.set_parameters(params)
+        return inst
+
+    def close(self):
+        for inst in self.instances:
+            self._pool.give_back(inst)
+        self.instances = []
+        if getattr(self, "_tmp", None) is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+
+# ---- measures --------------------------------------------------------------------------------
+
+def measure(summary, tolerances) -> dict:
+    """Worst-over-the-swarm measures of one run from its SummarySink (every step)."""
+    n = summary.steps
+    t, theta, sig = summary.t[:n], summary.theta[:n], summary.sigma[:n]
+    N = theta.shape[1]
+    err = {tol: float(np.max(settling_times(t, theta, tol))) for tol in tolerances}
+    pair = {tol: 0.0 for tol in tolerances}
+    final_pair = 0.0
+    ii, jj = np.triu_indices(N, k=1)
+    for c in range(0, ii.size, PAIR_CHUNK):
+        a, b = ii[c:c + PAIR_CHUNK], jj[c:c + PAIR_CHUNK]
+        ang = relative_angle_deg(sig[:, a], sig[:, b])           # (steps, chunk), pair order i < j
+        final_pair = max(final_pair, float(np.max(ang[-1])))
+        for tol in tolerances:
+            pair[tol] = max(pair[tol], float(np.max(settling_times(t, ang, tol))))
+    out = {}
+    for tol in tolerances:
+        out[f"settle_{tol:g}deg"] = max(err[tol], pair[tol])
+    for tol in tolerances:
+        out[f"settle_err_{tol:g}deg"] = err[tol]
+    for tol in tolerances:
+        out[f"settle_pair_{tol:g}deg"] = pair[tol] if ii.size else math.nan
+    out["final_err_deg"] = float(np.max(theta[-1]))
+    out["final_pair_deg"] = final_pair if ii.size else math.nan
+    out["peak_torque"] = float(max(summary.peak))
+    out["saturated_share"] = float(max(summary.saturated)) / max(n, 1)
+    return out
+
+
+# ---- one run ---------------------------------------------------------------------------------
+
+def _one_line(text: str) -> str:
+    return " | ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def run_one(task: dict, deliver=None, stop=None) -> dict:
+    """Load, run, log and measure one run of a sweep; returns its summary.csv row, after
+    passing it to ``deliver(row)`` (if given) with Ctrl-C deferred from closing the log on.
+
+    Never raises for a failing run (the row says why); an interrupt (``stop``'s Interrupted,
+    KeyboardInterrupt, ...) is re-raised after the run's MCAP was closed as interrupted."""
+    from swarm_fmu.scenario.loader import load_scenario, ScenarioError
+    from ..assemble import SetupError, execute
+
+    t0 = time.perf_counter()
+    row = {"status": "ok", "error": "", "worker": f"{socket.gethostname()}:{os.getpid()}"}
+
+    def finish(**fields):
+        row.update(fields, wall_s=time.perf_counter() - t0)
+        if deliver is not None:
+            deliver(row)
+        return row
+
+    try:
+        sc = load_scenario(task["path"], task["overrides"])
+    except ScenarioError as exc:
+        return finish(status="invalid", error=_one_line("; ".join(str(p) for p in exc.problems)))
+    out = Path(task["mcap"])
+    for stale in (out.with_suffix(".failed.mcap"), out.with_suffix(".interrupted.mcap")):
+        stale.unlink(missing_ok=True)
+    meta = {**{k: (v if isinstance(v, str) else json.dumps(v)) for k, v in task["meta"].items()},
+            "sweep_overrides": json.dumps(task["overrides"])}
+    plant = None
+    try:                             # setting up can fail too (e.g. an FMU refusing a parameter)
+        if task["engine"] == "fmu" and task.get("pool", True):
+            fmu_paths = {k: Path(v) for k, v in task["fmu_paths"].items()}
+            plant = PooledFmuPlant(sc, fmu_paths, pool_for(fmu_paths))
+        res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop,
+                      fmu_dir=Path(next(iter(task["fmu_paths"].values()))).parent if task["fmu_paths"] else None)
+    except (SetupError, Exception) as exc:
+        return finish(status="failed", error=_one_line(f"setting up the run failed: {exc}"))
+    if res.interrupt is not None:
+        raise res.interrupt
+    with deferred_signals():
+        fields = dict(status=res.status, error=_one_line(res.message), mcap=str(res.log),
+                      steps=res.summary.steps, t_reached=res.t_reached)
+        if res.status == "ok":
+            fields.update(measure(res.summary, sc.simulation.tolerances_deg))
+        return finish(**fields)

@@ -1,0 +1,11 @@
+"""The delay/topology network block and what it is made from.
+
+- ``block``: :class:`Network`, per-link delay lines and switching weights, stepped by the master;
+- ``faults``: :class:`LinkFaults`, packet loss, jitter, drop-outs and silent senders folded in;
+- ``make``: a scenario's links evaluated on the time grid, once, into a ready :class:`Network`;
+- ``tables``: the same evaluation as a file (the network FMU of the SSP export loads it).
+"""
+from .block import Network
+from .faults import LinkFaults
+
+__all__ = ["Network", "LinkFaults"]

@@ -1,0 +1,31 @@
+"""The package layout holds by construction: import-linter's contracts in pyproject.toml (the
+layers runner > fmus > library, a pure-Python core, no import circles) are all kept."""
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_every_import_linter_contract_is_kept():
+    exe = shutil.which("lint-imports", path=str(Path(sys.executable).parent))
+    if exe is None:
+        pytest.fail("lint-imports is not installed (it is in the test extras: pip install -e '.[test]')")
+    p = subprocess.run([exe, "--no-cache"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-4000:] + p.stderr[-2000:]
+    assert "BROKEN" not in p.stdout and p.stdout.count("KEPT") >= 5
+
+
+def test_the_library_never_finds_the_checkout():
+    """No module of the library or the runner locates files relative to its own source file's
+    parents (the checkout): folders are passed in."""
+    bad = []
+    for folder in ("src/swarm_fmu", "runner"):
+        for f in sorted((ROOT / folder).rglob("*.py")):
+            text = f.read_text()
+            if "parents[" in text and "__file__" in text:
+                bad.append(str(f.relative_to(ROOT)))
+    assert not bad, bad
