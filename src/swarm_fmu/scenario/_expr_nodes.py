@@ -70,7 +70,9 @@ class ExpressionError(ValueError):
     def __init__(self, message: str, source: str = "", column: int | None = None):
         self.message, self.source, self.column = message, source, column
         where = f" at column {column}" if column is not None else ""
-        super().__init__(f"{message}{where} in {source!r}" if source else message)
+        shown = repr(source) if len(source) <= 80 else \
+            f"{source[:50]!r}...{source[-12:]!r} ({len(source)} characters)"
+        super().__init__(f"{message}{where} in {shown}" if source else message)
 
 
 @dataclass(frozen=True)

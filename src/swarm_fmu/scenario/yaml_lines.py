@@ -189,13 +189,14 @@ class _Converter:
         p = self.pos(mark)
         return _Fatal(Problem(p.file, p.line, p.column, path, message))
 
-    def grow(self, nodes: int, chars: int) -> None:
+    def grow(self, nodes: int, chars: int, mark=None, path: str = "") -> None:
         self.nodes += nodes
         self.chars += chars
-        if self.nodes > self.max_nodes:
-            raise _TooBig(f"more than {self.max_nodes} nodes")
-        if self.chars > MAX_EXPANDED_CHARS:
-            raise _TooBig(f"more than {MAX_EXPANDED_CHARS} characters")
+        what = (f"more than {self.max_nodes} nodes" if self.nodes > self.max_nodes else
+                f"more than {MAX_EXPANDED_CHARS} characters" if self.chars > MAX_EXPANDED_CHARS else None)
+        if what is not None:   # located where the limit was crossed
+            raise self.fatal(mark, f"document too large: {what} after alias expansion (an alias bomb?)",
+                             path) if mark is not None else _TooBig(what)
 
     # --- the document -----------------------------------------------------------------
     def document(self, path: str):
@@ -221,8 +222,7 @@ class _Converter:
             return top.depth + 1, f"{top.path}.{top.count}" if top.path else str(top.count), top.skip, False
         if top.want_key:
             return top.depth + 1, top.path, True, True
-        sub = top.key[2] if isinstance(top.key, tuple) else top.path
-        return top.depth + 1, sub, top.skip or top.key is _SKIP, False
+        return top.depth + 1, top.key[2], top.skip or top.key[0] is _SKIP, False
 
     def node(self, path: str):
         ld, stack = self.loader, []
@@ -252,7 +252,7 @@ class _Converter:
 
     def start(self, ev, top, path) -> _Frame:
         depth, path, skip, is_key = self.context(top, path)
-        self.grow(1, 0)
+        self.grow(1, 0, ev.start_mark, path)
         if depth > MAX_DEPTH:   # stop reading here: the parser never sees the rest
             raise self.fatal(ev.start_mark, f"nesting is too deep (more than {MAX_DEPTH} levels)", path)
         is_map = isinstance(ev, MappingStartEvent)
@@ -285,7 +285,7 @@ class _Converter:
                                             " (a recursive alias)", path)
             return BAD, ev.start_mark, (1, 0, 0), "alias" if is_key else None
         value, info = a
-        self.grow(info[0], info[1])                  # checked before anything is copied
+        self.grow(info[0], info[1], ev.start_mark, path)   # checked before anything is copied
         if is_key:
             return BAD, ev.start_mark, info, "alias"
         if skip or value is BAD:
@@ -300,7 +300,7 @@ class _Converter:
 
     def scalar(self, ev, top, path):
         depth, path, skip, is_key = self.context(top, path)
-        self.grow(1, len(ev.value))
+        self.grow(1, len(ev.value), ev.start_mark, path)
         info = (1, len(ev.value), 0)
         if is_key:
             done = (ev, ev.start_mark, info, "scalar")
@@ -358,34 +358,34 @@ class _Converter:
             top.key = self.key(top, value, mark, key_kind)
             return
         top.want_key = True
-        if not top.skip and isinstance(top.key, tuple):
+        if not top.skip and top.key[0] is not _SKIP:
             key, kpos, _ = top.key
             top.out[key] = value
             top.out.key_pos[key] = kpos
         top.key = None
 
     def key(self, top: _Frame, ev, mark, kind):
-        """The key entry (key, pos, path), or _SKIP after reporting why the entry is dropped."""
-        quiet = top.skip
+        """The key entry (key, pos, path); key is _SKIP after reporting why the entry is dropped."""
+        quiet, skip = top.skip, (_SKIP, None, top.path)
         if kind != "scalar":
             if not quiet:
                 self.problem(mark, "mapping keys must be plain strings", top.path)
-            return _SKIP
+            return skip
         tag = self.tag_of(ev)
         if tag == _Y + "merge":
             if not quiet:
                 self.problem(mark, "YAML merge keys (<<) are not supported; use `extends` instead", top.path)
-            return _SKIP
+            return skip
         if tag not in _SCALAR_TAGS:
             if not quiet:
                 self.problem(mark, "mapping keys must be plain strings", top.path)
-            return _SKIP
+            return skip
         key = ev.value
         sub = f"{top.path}.{key}" if top.path else key
         if not quiet and key in top.out:
             first = top.out.key_pos[key]
             self.problem(mark, f"duplicate key {show(key)} (first given at line {first.line})", sub)
-            return _SKIP
+            return _SKIP, None, sub
         return key, self.pos(mark), sub
 
     @staticmethod
