@@ -6,21 +6,48 @@ import numpy as np
 from .core.mrp import relative, principal_angle
 
 
-def settling_times(t, err, tol: float) -> np.ndarray:
-    """Settling time of each column of `err` (steps, ...) into `tol`: the last sample time at
-    which err > tol; 0.0 where err never exceeds tol, inf ("not settled") where the last sample
-    is still above tol. The one settling rule; ``settling_time`` is its scalar form."""
+#: default hold (s): a run counts as settled only if, after its settling time, the error stays
+#: inside the tolerance for at least this long before the end of the run
+HOLD_S = 1.0
+
+#: the convention in words, for every header that prints a settling time
+SETTLING_RULE = ("settling = time of the last step with error > tol (the next step is the first inside it "
+                 "for good), evaluated on every step; 'not settled' unless the error then stays <= tol "
+                 "for at least {hold:g} s before the end of the run")
+
+
+def settling_rule(hold: float = HOLD_S) -> str:
+    """SETTLING_RULE with its hold filled in: the sentence printed next to settling times."""
+    return SETTLING_RULE.format(hold=hold)
+
+
+def settling_times(t, err, tol: float, hold: float = HOLD_S) -> np.ndarray:
+    """Settling time of each column of `err` (steps, ...) into `tol`.
+
+    The settling time is the last sample time at which err > tol (so the following sample is
+    the first one inside the tolerance for good); 0.0 where err never exceeds tol. A column
+    counts as settled only if it then stays <= tol for at least `hold` seconds before the last
+    sample, t[-1] - t_settle >= hold; otherwise the result is inf ("not settled"). So a run
+    whose error enters the band at 59.97 s of 60 s is not settled, and a run still above tol at
+    its last sample never is. `hold` = 0 gives the bare rule (settled unless the last sample is
+    above tol). The one settling rule; ``settling_time`` is its scalar form, and the swarm-run
+    summary, the sweep rows and the reproduction all call it with the default `HOLD_S`.
+    """
     err = np.asarray(err, dtype=float)
     t = np.asarray(t, dtype=float)
+    if not hold >= 0:
+        raise ValueError(f"hold must be >= 0 s, got {hold!r}")
     above = err > tol
     n = err.shape[0]
     last = n - 1 - np.argmax(above[::-1], axis=0)
-    return np.where(~above.any(axis=0), 0.0, np.where(last == n - 1, math.inf, t[last]))
+    t_last = t[last]
+    held = (last < n - 1) & (t[-1] - t_last >= hold * (1 - 1e-9))
+    return np.where(~above.any(axis=0), 0.0, np.where(held, t_last, math.inf))
 
 
-def settling_time(t, err, tol: float):
+def settling_time(t, err, tol: float, hold: float = HOLD_S):
     """settling_times for one series: a float, or None ("not settled")."""
-    x = float(settling_times(t, np.asarray(err, dtype=float).reshape(-1), tol))
+    x = float(settling_times(t, np.asarray(err, dtype=float).reshape(-1), tol, hold))
     return None if math.isinf(x) else x
 
 
