@@ -59,7 +59,7 @@ def _not_a_scenario(doc) -> str | None:
         return "it is empty"
     if not isinstance(doc, PosDict):
         return "it is not a YAML mapping"
-    from .validate import TOP_KEYS
+    from .model import TOP_KEYS
     if doc and not any(k in TOP_KEYS for k in doc):
         return "none of its keys is a scenario key"
     return None

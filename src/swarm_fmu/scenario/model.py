@@ -20,6 +20,9 @@ Vector3 = tuple[float, float, float]
 Matrix3 = tuple[Vector3, Vector3, Vector3]
 
 MANIFOLDS = ("fsm", "lsm", "tsm")
+#: the top-level keys of a scenario file
+TOP_KEYS = ("name", "description", "extends", "satellite_defaults", "satellites", "controller",
+            "reference", "network", "simulation", "output", "faults", "sweep", "fmus", "components")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class Satellite:
     omega0: Vector3          #: body rate at t = 0, rad/s, body frame
     disturbance: Vector3     #: constant torque, N m (already times disturbance_scale)
     controller: Controller
+    fmus: Mapping = field(default_factory=lambda: MappingProxyType({}), hash=False)   #: role -> fmus.FmuEntry
 
     @property
     def J(self) -> Matrix3:
@@ -180,6 +184,19 @@ class Scenario:
     effective_text: str = ""         #: the merged document (extends + overrides) as YAML
     faults: object = None            #: faults.Faults: what goes wrong during the run (None: nothing)
     sweep: object = None             #: sweep.Sweep: a grid / Monte Carlo over this scenario (None: one run)
+    fmus: Mapping = field(default_factory=lambda: MappingProxyType({}), hash=False)   #: role -> fmus.FmuEntry
+    components: tuple = ()           #: fmus.ComponentSpec: extra FMUs wired in by connections
+
+    def entry(self, role: str, sat_index: int | None = None):
+        """The FmuEntry filling ``role`` (for satellite ``sat_index``), or None: the built-in FMU."""
+        if sat_index is not None and role in self.satellites[sat_index].fmus:
+            return self.satellites[sat_index].fmus[role]
+        return self.fmus.get(role)
+
+    @property
+    def uses_own_fmus(self) -> bool:
+        """True if any role is filled by an FMU other than the built-in one, or components exist."""
+        return bool(self.fmus or self.components or any(s.fmus for s in self.satellites))
 
     @property
     def output_path(self) -> str:

@@ -74,7 +74,7 @@ class Sweep:
 
 
 def _path(ck: Checker, f: Field, path, star=False) -> str | None:
-    from .validate import TOP_KEYS
+    from .model import TOP_KEYS
     if not isinstance(path, str) or not path.strip():
         ck.add(f, f"got {describe(path)}", expected="a dotted --set path, e.g. controller.a")
         return None

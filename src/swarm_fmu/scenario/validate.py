@@ -11,16 +11,15 @@ import numpy as np
 
 from .errors import ScenarioError
 from .fields import Checker, Field, lookup
-from .model import MANIFOLDS, Controller, Output, Reference, Satellite, Scenario, Simulation
+from . import fmus as fmu_entries
+from .model import TOP_KEYS, MANIFOLDS, Controller, Output, Reference, Satellite, Scenario, Simulation
 from .network_check import build_network
 from .faults import build_faults
 from .generate import generate_satellites
 from .sweep import build_sweep
 from .yaml_lines import BAD, PosDict
 
-TOP_KEYS = ("name", "description", "extends", "satellite_defaults", "satellites", "controller",
-            "reference", "network", "simulation", "output", "faults", "sweep")
-SAT_KEYS = ("name", "J0", "dJ", "sigma0", "omega0", "disturbance", "disturbance_scale", "controller")
+SAT_KEYS = ("name", "J0", "dJ", "sigma0", "omega0", "disturbance", "disturbance_scale", "controller", "fmus")
 CTRL_KEYS = ("manifold", "a", "b", "alpha", "eps", "d0", "u_max", "boundary_layer")
 SIM_KEYS = ("t_end", "h", "substeps", "log_every", "seed", "tolerances_deg")
 
@@ -130,11 +129,12 @@ def _satellite(ck: Checker, item: Field, defaults: Field | None, root: Field, na
         ck.mapping(item.child("controller"), CTRL_KEYS)
     ctrl = _controller(ck, [item.child("controller"), defaults and defaults.child("controller"),
                             root.child("controller")], root)
+    own = fmu_entries.satellite_entries(ck, item)
     parts = (name, J0, dJ, sigma0, omega0, dist, scale, ctrl)
     if any(p is None for p in parts):
         return name, None
     return name, dict(name=name, J0=J0, dJ=dJ, sigma0=sigma0, omega0=omega0,
-                disturbance=tuple(scale * d for d in dist), controller=ctrl, field=item)
+                disturbance=tuple(scale * d for d in dist), controller=ctrl, field=item, fmus=own)
 
 
 def _reference(ck: Checker, root: Field) -> Reference | None:
@@ -235,7 +235,7 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
     f = root.child("description")
     description = "" if f is None or f.value is None else ck.string(f)
     defaults = root.child("satellite_defaults")
-    if defaults is not None and ck.mapping(defaults, [k for k in SAT_KEYS if k != "name"]):
+    if defaults is not None and ck.mapping(defaults, [k for k in SAT_KEYS if k not in ("name", "fmus")]):
         if defaults.child("controller") is not None:
             ck.mapping(defaults.child("controller"), CTRL_KEYS)
     if defaults is not None and not isinstance(defaults.value, dict):
@@ -270,6 +270,8 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
         out_path = ck.string(g, expected="a file path, or null for out/<name>.mcap")
     faults = build_faults(ck, root, sat_names, sim)
     sweep = build_sweep(ck, root)
+    own_fmus = fmu_entries.top_entries(ck, root)
+    components = fmu_entries.components(ck, root)
     satellites = []
     for s in sats:
         if s is None or ref is None:
@@ -280,12 +282,13 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
         if c["d0"] is not None:
             satellites.append(Satellite(name=s["name"], J0=s["J0"], dJ=s["dJ"], sigma0=s["sigma0"],
                                         omega0=s["omega0"], disturbance=s["disturbance"],
-                                        controller=Controller(**c)))
+                                        controller=Controller(**c), fmus=s["fmus"]))
     if ck.problems or None in (name, description, network, sim, ref) or len(satellites) != len(sats):
         raise ScenarioError(ck.problems)  # empty: only values already reported while parsing
     return Scenario(name=name, description=description, satellites=tuple(satellites), reference=ref,
                     network=network, simulation=sim, output=Output(path=out_path),
                     source_path=source_path, source_text=source_text,
                     warnings=tuple(str(w) for w in ck.warnings), overrides=tuple(overrides),
-                    effective_text=effective_text, faults=faults, sweep=sweep)
+                    effective_text=effective_text, faults=faults, sweep=sweep, fmus=own_fmus,
+                    components=components)
 
