@@ -2,16 +2,21 @@
 
 - ``--workers 0``: in this process, one run after the other (the reference).
 - ``--workers N`` (default: the number of cores): a ``dask.distributed.LocalCluster`` of N
-  worker processes (one thread each); ``--scheduler ADDRESS``: an existing Dask cluster
-  (its workers need this environment, the FMU folder and the output folder at the same paths).
+  worker processes (one thread each); ``--scheduler ADDRESS``: an existing Dask cluster. Its
+  workers need the project installed and nothing else of this machine: the FMUs and the
+  scenario are shipped to them (sweep.ship), and every log comes back here (docs/clusters.md).
 - A single run (``--run-index K``, or ``--set sweep.only=K``) always runs in-process.
 
-Output (default ``out/<name>/``, or ``sweep.output``, or ``-o FOLDER``): ``run-<k>.mcap``
-per run (``.failed.mcap`` / ``.interrupted.mcap`` when it did not finish), ``summary.csv``
-(and ``summary.parquet`` with pyarrow), one row per run, and ``settling-times.png``. With
+Output (default ``out/<name>/``, or ``sweep.output``, or ``-o FOLDER``, made absolute here
+before anything is sent; or an fsspec URL such as ``memory://...``, ``file:///...``,
+``s3://bucket/prefix``, which the workers write to directly): ``run-<k>.mcap`` per run
+(``.failed.mcap`` / ``.interrupted.mcap`` when it did not finish), ``summary.csv`` (and
+``summary.parquet`` with pyarrow), one row per run, and ``settling-times.png``. With
 ``only``/``--run-index`` the table is ``summary-only.csv``, so the full one is kept. A failed
 run is a row with its error; Ctrl-C / SIGTERM keeps every finished run and the table of what
-finished. Exit codes: 0 all runs ok, 1 some run failed, 2 bad sweep, 130 / 143 interrupted.
+finished. Only logs that are there are listed: a run whose log did not arrive is ``lost``.
+Exit codes: 0 all runs ok, 1 some run failed or was lost (or the scheduler cannot be reached),
+2 bad sweep, 130 / 143 interrupted.
 """
 from __future__ import annotations
 
@@ -48,15 +53,36 @@ def plan_sweep(scenario, indices=None):
     return planner, [planner.plan(k) for k in indices]
 
 
-def tasks_for(scenario, planner, plans, out_dir: Path, engine: str, fmu_paths):
+def tasks_for(scenario, planner, plans, out_dir, engine: str, fmu_paths):
+    """One task per plan; each writes its MCAP at ``out_dir/run-<k>.mcap`` (``out_dir``: a
+    folder, or a sweep Output). :func:`shipped` turns them into tasks that read no file."""
     width = max(4, len(str(scenario.sweep.total - 1)))
     meta = {"sweep": scenario.name, "sweep_runs": str(scenario.sweep.total),
             "sweep_master_seed": str(scenario.sweep.seed)}
+    where = out_dir.where if hasattr(out_dir, "where") else (lambda name: str(Path(out_dir) / name))
     return [{"index": p.index, "path": planner.path, "overrides": planner.overrides(p),
-             "mcap": str(out_dir / f"run-{p.index:0{width}d}.mcap"), "engine": engine,
+             "mcap": where(f"run-{p.index:0{width}d}.mcap"), "engine": engine,
              "fmu_paths": {k: str(v) for k, v in (fmu_paths or {}).items()},
              "meta": {**meta, "sweep_index": str(p.index), "sweep_seed": str(p.seed),
                       "sweep_grid": p.grid, "sweep_values": p.values}} for p in plans]
+
+
+def shipped(tasks, shipment: dict, how: dict) -> list[dict]:
+    """The tasks as a worker that shares no file with this client runs them: the scenario and
+    the FMUs by the hash of what was shipped (sweep.ship), the log sent back as ``how`` says."""
+    fmus = (shipment.get("fmus") or {}).get("hash")
+    return [{**{k: v for k, v in t.items() if k not in ("fmu_paths",)},
+             "scenario": shipment["scenario"]["hash"], "fmus": fmus, "fmu_paths": {}, "log": how}
+            for t in tasks]
+
+
+def _output(scenario, args):
+    """The sweep's Output, resolved here (absolute folder, or URL) before anything is sent."""
+    from .output import output_for, is_url
+    raw = args.output or scenario.sweep.output
+    if raw is not None and is_url(str(raw)):
+        return output_for(str(raw))
+    return output_for(exits.sweep_output(scenario, args.output))
 
 
 def run_sweep(scenario, args) -> int:
@@ -74,49 +100,75 @@ def run_sweep(scenario, args) -> int:
                       " nothing was run")
     except PlanError as exc:
         return _usage(f"{exc}; nothing was run")
-    out_dir = exits.sweep_output(scenario, args.output)
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    if workers < 0:
+        return _usage("--workers must be >= 0")
+    try:
+        output = _output(scenario, args)
+    except (ImportError, ValueError, OSError) as exc:
+        return _usage(f"cannot use the output {args.output or scenario.sweep.output!r}: {exc}")
+    n_tasks = len(plans)
+    use_dask = bool(args.scheduler) or (workers > 0 and n_tasks > 1)
+    if use_dask and getattr(scenario, "uses_own_fmus", False):
+        return _usage("a sweep with its own FMUs (fmus: / components:) cannot run on Dask yet: its FMU"
+                      " files are not shipped to the workers; use --workers 0")
     fmu_paths = None
     if args.engine == "fmu":
         from swarm_fmu_fmus.build import ensure_built
         fmu_paths = ensure_built(Path(args.fmu_dir) if args.fmu_dir else None)
-    tasks = tasks_for(scenario, planner, plans, out_dir, args.engine, fmu_paths)
+    tasks = tasks_for(scenario, planner, plans, output, args.engine, fmu_paths)
+    session = shipment = None
+    if use_dask:
+        from .dask import Unreachable, connect
+        from . import ship
+        inline_max, chunk = ship.log_limits()
+        how = ({"mode": "fsspec", "url": output.url} if output.url is not None
+               else {"mode": "return", "inline_max": inline_max})
+        shipment = {"fmus": ship.pack_fmus(fmu_paths) if fmu_paths else None,
+                    "scenario": ship.pack_scenario(scenario)}
+        tasks = shipped(tasks, shipment, how)
+        try:
+            session = connect(args.scheduler, workers)
+        except Unreachable as exc:
+            print(f"swarm-run: {exc}; nothing was run", file=sys.stderr)
+            return EXIT_FAILED
+    elif output.url is not None:            # in this process, to an fsspec URL
+        tasks = [{**t, "log": {"mode": "fsspec", "url": output.url}} for t in tasks]
     subset = bool(chosen) or sw.only is not None
-    summary = Summary(out_dir, plans, {t["index"]: t["overrides"] for t in tasks},
+    summary = Summary(output, plans, {t["index"]: t["overrides"] for t in tasks},
                       scenario.simulation.tolerances_deg, name="summary-only" if subset else "summary",
                       title=scenario.name)
-    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
-    if workers < 0:
-        return _usage("--workers must be >= 0")
+
     def raise_(exc_type):           # while waiting for Dask: the signal stops the wait
         def handler(signum, frame):
             raise exc_type()
         return handler
     previous = signal.signal(signal.SIGTERM, raise_(_Terminated))
     previous_int = signal.getsignal(signal.SIGINT)
-    bar = None
+    progress = None
     code = EXIT_OK
-    t0, started = time.perf_counter(), time.time()
+    t0 = time.perf_counter()
     try:
-        from tqdm import tqdm
-        bar = tqdm(total=len(tasks), unit="run", desc=scenario.name, disable=True if args.quiet else None)
+        from .progress import Progress
+        progress = Progress(len(tasks), scenario.name, quiet=args.quiet)
 
-        def done(row):
-            summary.add(row)
-            bar.update(1)
+        def done(row, size=None):
+            summary.add(row, size)
+            progress.run_done(row)
             if row["status"] != "ok":
-                bar.write(f"run {row['index']}: {row['status']}: {row['error'][:300]}", file=sys.stderr)
-        if args.scheduler or (workers > 0 and len(tasks) > 1):
+                progress.write(f"run {row['index']}: {row['status']}: {row['error'][:300]}")
+        if session is not None:
             from .dask import run_on_dask
-            info = run_on_dask(tasks, done, address=args.scheduler, workers=workers)
-            if not args.quiet:
-                print(f"dask: {info}", file=sys.stderr)
+            progress.write(f"dask: {session.label}" + (f" started in {session.startup:.2f} s" if session.cluster
+                                                      else "") + f"; logs come back to {output}", info=True)
+            run_on_dask(tasks, done, session=session, progress=progress, output=output, shipment=shipment)
         else:                  # in this process: signals only set a flag, seen at step boundaries
             from .worker import run_one
             with StopOnSignal() as stop:
                 for task in tasks:
                     if stop.signum is not None:
                         raise Interrupted(stop.signum)
-                    run_one(task, deliver=lambda row, k=task["index"]: done({**row, "index": k}), stop=stop)
+                    run_one(task, deliver=lambda row, k=task["index"]: _deliver_local(row, k, done, output), stop=stop)
     except Interrupted as e:
         code = 130 if e.signum == signal.SIGINT else 143
     except KeyboardInterrupt:
@@ -124,24 +176,37 @@ def run_sweep(scenario, args) -> int:
     except _Terminated:
         code = 143
     finally:
-        if code != EXIT_OK:      # runs cut off in a worker that was shut down: no log to keep
-            for part in out_dir.glob(".run-*.mcap.*.part"):
-                part.unlink(missing_ok=True)
-        signal.signal(signal.SIGTERM, previous)
-        signal.signal(signal.SIGINT, previous_int)
-        if bar is not None:
-            bar.close()
-        files = summary.write(final=True)
+        try:
+            if session is not None:
+                from .dask import stop as stop_dask
+                stop_dask(session.client, session.cluster)
+        finally:
+            if code != EXIT_OK:      # runs cut off in a worker that was shut down: no log to keep
+                output.clean_parts()
+            signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
+            if progress is not None:
+                progress.close()
+            lost = summary.verify()
+            for k in lost:
+                print(f"swarm-run: run {k}: {summary.rows[k]['error']}", file=sys.stderr)
+            files = summary.write(final=True)
     wall = time.perf_counter() - t0
     if code != EXIT_OK:
         print(f"swarm-run: sweep interrupted after {len(summary.rows)} of {len(tasks)} runs; "
-              f"finished runs kept in {out_dir}, table: {files[0] if files else 'none'}", file=sys.stderr)
-        late = [t["mcap"] for t in tasks if t["index"] not in summary.rows and Path(t["mcap"]).exists()
-                and Path(t["mcap"]).stat().st_mtime >= started]     # not a file of an earlier sweep
-        for path in late:               # finished in a worker while the cluster was shut down
-            print(f"swarm-run: {path} finished during the shutdown; it is not in the table", file=sys.stderr)
+              f"finished runs kept in {output}, table: {files[0] if files else 'none'}", file=sys.stderr)
         return code
     plots = summary.histogram()
     if not args.quiet:
         summary.print_report(wall, files, plots)
     return EXIT_OK if all(r["status"] == "ok" for r in summary.rows.values()) else EXIT_FAILED
+
+
+def _deliver_local(row, index, done, output):
+    """A run made in this process: its log is where it was written, or was put to a URL."""
+    row = {**row, "index": index}
+    info = row.pop("log", None)
+    size = None
+    if info is not None:
+        row["mcap"], size = output.where(info["name"]), info["size"]
+    done(row, size)

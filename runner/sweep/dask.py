@@ -1,17 +1,70 @@
 """Running a sweep's tasks on dask.distributed: a LocalCluster of worker processes, or an
-existing scheduler. Dask does the scheduling; each worker keeps its FMU pool between tasks
-(sweep.worker._POOLS). A task whose worker dies is retried once on another worker, then it
-is a row with status "crashed"."""
+existing scheduler whose workers share no file system with this client.
+
+- What a run needs goes to every worker once, as a worker plugin (:class:`Shipment`: the FMUs'
+  bytes and the scenario's text; see sweep.ship). The scheduler hands it to workers that join
+  later or are restarted, too.
+- Each worker writes a run's MCAP into its own temporary space and sends it back (inline, or
+  pulled here in chunks); it is written into the output atomically, after its size and sha256
+  were checked. A log that does not arrive (its worker died before it was pulled, or it is not
+  where an fsspec output should have it) makes the run go again, up to ``RESEND`` times; after
+  that the row is ``lost``.
+- Dask does the scheduling; each worker keeps its FMU pool between tasks (sweep.worker._POOLS).
+  A task whose worker dies is run again on another worker (the scheduler's
+  ``allowed-failures``: once more on a LocalCluster); a run is delivered once, from one complete
+  execution. A task that kept killing workers is a row with status ``crashed``.
+"""
 from __future__ import annotations
 
 import logging
 import secrets
 import signal
 import time
+from dataclasses import dataclass
+
+from distributed import WorkerPlugin
+
+from . import ship
+
+RESEND = 2                 #: times a run whose log did not arrive is made again
+POLL_S = 0.05              #: how often the client looks for finished runs
+WORKERS_EVERY_S = 0.5      #: how often it asks the scheduler for the workers connected
+
+
+class Unreachable(RuntimeError):
+    """The Dask scheduler could not be reached (or the LocalCluster not started)."""
+
+
+class LogLost(RuntimeError):
+    """A run's log did not arrive in the output."""
+
+
+class Shipment(WorkerPlugin):
+    """The FMUs and the scenario of a sweep, installed on every worker (sweep.ship.install)."""
+
+    idempotent = False
+
+    def __init__(self, payload: dict):
+        self.payload = payload
+
+    def setup(self, worker=None):
+        ship.install(self.payload)
+
+
+@dataclass
+class Session:
+    client: object
+    cluster: object | None
+    startup: float
+    address: str
+
+    @property
+    def label(self):
+        return f"scheduler {self.address}" if self.cluster is None else "a LocalCluster"
 
 
 def start(address=None, workers=2):
-    """(client, cluster or None, startup seconds)."""
+    """(client, cluster or None, startup seconds); raises Unreachable."""
     import dask
     from dask.distributed import Client, LocalCluster
     t0 = time.perf_counter()
@@ -20,16 +73,24 @@ def start(address=None, workers=2):
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0}):
         if address:
-            return Client(address), None, time.perf_counter() - t0
+            timeout = dask.config.get("distributed.comm.timeouts.connect")
+            try:
+                client = Client(address, set_as_default=False)
+            except Exception as exc:       # OSError / TimeoutError / ValueError (bad address)
+                raise Unreachable(f"cannot reach the Dask scheduler at {address} (waited up to {timeout};"
+                                  f" {type(exc).__name__}: {exc})") from None
+            return client, None, time.perf_counter() - t0
         # the worker processes inherit SIGINT ignored: Ctrl-C is the master's to handle (it
         # keeps what finished and shuts the cluster down), not a traceback in every worker
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)
+        except Exception as exc:
+            raise Unreachable(f"cannot start a LocalCluster of {workers} worker(s): {exc}") from None
         finally:
             signal.signal(signal.SIGINT, previous)
-        client = Client(cluster)
+        client = Client(cluster, set_as_default=False)
     return client, cluster, time.perf_counter() - t0
 
 
@@ -41,42 +102,188 @@ def stop(client, cluster):
             cluster.close(timeout=10)
 
 
-def run_on_dask(tasks, done, address=None, workers=2) -> str:
-    """Submit every task (sweep.worker.run_one), call done(row) as each finishes."""
+def connect(address=None, workers=2) -> Session:
+    client, cluster, startup = start(address, workers)
+    return Session(client, cluster, startup, address or client.scheduler.address)
+
+
+def _workers(client) -> set:
+    try:
+        return set(client.scheduler_info(n_workers=-1).get("workers", {}))
+    except Exception:                       # the scheduler is busy or gone: ask again later
+        return set()
+
+
+class _Watch:
+    """Workers connected: the bar's count, and a line above it when one joins or leaves."""
+
+    def __init__(self, session: Session, progress):
+        self.session, self.progress = session, progress
+        self.known: set | None = None
+        self.last = 0.0
+
+    def poll(self, force=False):
+        now = time.monotonic()
+        if not force and now - self.last < WORKERS_EVERY_S:
+            return
+        self.last = now
+        ws = _workers(self.session.client)
+        if self.known is None:
+            if not ws:
+                self.progress.write(f"dask: no worker connected to {self.session.address} yet; waiting"
+                                    f" (start one with: dask worker {self.session.address})", info=True)
+        else:
+            for w in sorted(ws - self.known):
+                self.progress.write(f"dask: worker {w} joined ({len(ws)} connected)", info=True)
+            for w in sorted(self.known - ws):
+                self.progress.write(f"dask: worker {w} left ({len(ws)} connected); its running run"
+                                    " goes to another worker", info=True)
+        self.known = ws
+        self.progress.set_workers(len(ws))
+
+
+def _receive(client, output, info: dict, chunk: int):
+    """Put the log described by ``info`` (a row's ``log`` entry) into ``output``; LogLost."""
+    name = info["name"]
+    if "written" in info:                   # an fsspec output: the worker put it there
+        size = output.size(name)
+        if size != info["size"]:
+            raise LogLost(f"the worker wrote {info['written']}/{name} ({info['size']} bytes) but this"
+                          f" client finds {'no such file' if size is None else f'{size} bytes'} there"
+                          " (is the URL the same storage for the workers and the client?)")
+        if getattr(output, "protocol", None) in ("file", "local", "memory") and output.sha256(name) != info["sha256"]:
+            raise LogLost(f"{output.where(name)} is not the log the worker wrote (sha256 differs)")
+        return
+    try:
+        if "data" in info:
+            output.receive(name, [info["data"]], info["size"], info["sha256"])
+            return
+        worker, token = info.get("worker"), info["held"]
+        if worker not in _workers(client):
+            raise LogLost(f"the worker {worker} holding it is gone")
+
+        def chunks():
+            for offset in range(0, info["size"], chunk):
+                got = client.run(ship.read_chunk, token, offset, chunk, workers=[worker], on_error="return")
+                data = got.get(worker)
+                if not isinstance(data, bytes):
+                    raise LogLost(f"reading it from {worker} failed: {data!r}")
+                yield data
+        try:
+            output.receive(name, chunks(), info["size"], info["sha256"])
+        finally:
+            client.run(ship.drop_held, [token], workers=[worker], on_error="ignore")
+    except LogLost:
+        raise
+    except Exception as exc:                # LogMismatch, a connection lost half-way, ...
+        raise LogLost(f"{type(exc).__name__}: {exc}") from exc
+
+
+def _tidy_variants(output, name: str):
+    """A run's stale .failed / .interrupted log goes when its new log arrives."""
+    stem = name.split(".", 1)[0]
+    for other in (f"{stem}.failed.mcap", f"{stem}.interrupted.mcap"):
+        if other != name:
+            output.unlink(other)
+
+
+def run_on_dask(tasks, done, address=None, workers=2, *, session: Session | None = None,
+                progress=None, output=None, shipment: dict | None = None) -> str:
+    """Submit every task (sweep.worker.run_one), call ``done(row, size)`` as each finishes.
+
+    With ``shipment`` (sweep.ship: FMUs and scenario) the tasks must name it (``fmus`` /
+    ``scenario`` hashes) and carry ``log`` = {"mode": "return" | "fsspec", ...}; their logs come
+    back into ``output``. Without it the tasks run as given (e.g. writing to shared paths)."""
     from dask.distributed import as_completed
     from .worker import deferred_signals, run_one
-    client, cluster, startup = start(address, workers)
-    futures = []
-    try:
-        n = len(client.nthreads()) if cluster is None else workers
-        token = secrets.token_hex(4)
-        index = {}
-        for task in tasks:
-            fut = client.submit(run_one, task, pure=False, key=f"swarm-run-{token}-{task['index']}")
-            index[fut.key] = task["index"]
-            futures.append(fut)
-        delivered = set()
+    own = session is None
+    session = session or connect(address, workers)
+    client = session.client
+    _, chunk = ship.log_limits()
+    token = secrets.token_hex(4)
+    plugin = f"swarm-fmu-sweep-{token}"
+    watch = _Watch(session, progress) if progress is not None else None
+    futures: dict = {}                      # key -> (index, attempt)
+    live: dict = {}                         # key -> future, until delivered
+    by_index = {t["index"]: t for t in tasks}
+    delivered: set = set()
+    ac = as_completed(loop=client.loop)
+    stopping = False
 
-        def deliver(fut):
-            try:
-                row = fut.result()
-            except Exception as exc:          # KilledWorker: the process running it died
-                row = {"status": "crashed", "error": f"the worker process died or failed: {exc!r}"}
-            row["index"] = index[fut.key]
-            delivered.add(fut.key)
-            done(row)
+    def submit(task, attempt=0):
+        key = f"swarm-run-{token}-{task['index']}" + (f"-again-{attempt}" if attempt else "")
+        fut = client.submit(run_one, task, pure=False, key=key)
+        futures[fut.key] = (task["index"], attempt)
+        live[fut.key] = fut
+        ac.add(fut)
 
-        for fut in as_completed(futures):
-            with deferred_signals():          # a finished run always gets its row
-                deliver(fut)
+    def say(message, info=False):
+        if progress is not None:
+            progress.write(message, info=info)
+
+    def deliver(fut):
+        index, attempt = futures.pop(fut.key)
+        live.pop(fut.key, None)
+        if index in delivered:
             fut.release()
+            return
+        try:
+            row = fut.result()
+        except Exception as exc:            # KilledWorker: the process running it died
+            row = {"status": "crashed", "error": f"the worker process died or failed: {exc!r}"}
+        fut.release()
+        info = row.pop("log", None)
+        size = None
+        if info is not None and output is not None:
+            try:
+                _receive(client, output, info, chunk)
+                row["mcap"], size = output.where(info["name"]), info["size"]
+                _tidy_variants(output, info["name"])
+            except LogLost as exc:
+                if attempt < RESEND and not stopping:
+                    say(f"run {index}: its log did not arrive ({exc}); making the run again")
+                    submit(by_index[index], attempt + 1)
+                    return
+                row.update(status="lost", error=f"its log did not arrive: {exc}", mcap="")
+        row["index"] = index
+        delivered.add(index)
+        done(row, size)
+
+    try:
+        if shipment is not None:
+            client.register_plugin(Shipment(shipment), name=plugin)
+            tasks = [{**t, "log": {**t["log"], "sweep": token}} for t in tasks]
+            by_index = {t["index"]: t for t in tasks}
+        if watch is not None:
+            watch.poll(force=True)
+        for task in tasks:
+            submit(task)
+        while not ac.is_empty():
+            if ac.has_ready():
+                for fut in ac.next_batch(block=False):
+                    with deferred_signals():      # a finished run always gets its row
+                        deliver(fut)
+            else:
+                time.sleep(POLL_S)
+            if watch is not None:
+                watch.poll()
     except BaseException:
+        stopping = True
         with deferred_signals():              # interrupted: keep the rows of runs already done
-            for fut in futures:
-                if fut.key not in delivered and fut.status == "finished":
+            for fut in list(live.values()):
+                if fut.status == "finished" and fut.key in futures:
                     deliver(fut)
-            client.cancel(futures)
+            client.cancel(list(live.values()))
         raise
     finally:
-        stop(client, cluster)
-    return f"{n} worker(s) at {address or 'a LocalCluster'}; cluster startup {startup:.2f} s"
+        try:
+            if shipment is not None:
+                client.run(ship.drop_held, prefix=token, on_error="ignore")
+                client.unregister_worker_plugin(plugin)
+        except Exception:
+            pass
+        if own:
+            stop(client, session.cluster)
+    n = len(_workers(client)) if not own else (workers if session.cluster is not None else 0)
+    return f"{n} worker(s) at {address or 'a LocalCluster'}; cluster startup {session.startup:.2f} s"
+

@@ -12,6 +12,7 @@ instead of 2n + 1 instances per run (each instantiation leaks 10-40 KB, and fmpy
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import json
 import math
 import os
@@ -150,17 +151,51 @@ def _one_line(text: str) -> str:
     return " | ".join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
+def _load(task: dict):
+    """The run's scenario: from the sweep file (in this process), or from the text the client
+    shipped (a worker reads none of the client's files)."""
+    from swarm_fmu.scenario.loader import load_scenario, ScenarioError
+    if "scenario" not in task:
+        return load_scenario(task["path"], task["overrides"])
+    from .ship import shipped_scenario
+    shipped = shipped_scenario(task["scenario"])
+    folder = Path(tempfile.mkdtemp(prefix="swarm_fmu_scenario_"))
+    try:
+        text_file = folder / "merged.yaml"
+        text_file.write_text(shipped["text"], encoding="utf-8")
+        try:
+            sc = load_scenario(text_file, task["overrides"])
+        except ScenarioError as exc:      # located in the file as the client gave it
+            raise ScenarioError([dataclasses.replace(p, file=shipped["path"]) if p.file == str(text_file) else p
+                                 for p in exc.problems]) from None
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return dataclasses.replace(sc, source_path=shipped["path"], source_text=shipped["source_text"])
+
+
+def _fmu_paths(task: dict) -> dict:
+    if task.get("fmus"):                       # shipped by the client (sweep.ship)
+        from .ship import shipped_fmus
+        return dict(shipped_fmus(task["fmus"]))
+    return {k: Path(v) for k, v in task["fmu_paths"].items()}
+
+
 def run_one(task: dict, deliver=None, stop=None) -> dict:
     """Load, run, log and measure one run of a sweep; returns its summary.csv row, after
     passing it to ``deliver(row)`` (if given) with Ctrl-C deferred from closing the log on.
 
-    Never raises for a failing run (the row says why); an interrupt (``stop``'s Interrupted,
-    KeyboardInterrupt, ...) is re-raised after the run's MCAP was closed as interrupted."""
-    from swarm_fmu.scenario.loader import load_scenario, ScenarioError
+    ``task["log"]`` says where the MCAP goes: ``{"mode": "path"}`` (the default) writes it at
+    ``task["mcap"]``; ``"return"`` / ``"fsspec"`` write it in this worker's scratch space and
+    send it (sweep.ship.send_log: the row's ``log`` entry). Never raises for a failing run (the
+    row says why); an interrupt (``stop``'s Interrupted, KeyboardInterrupt, ...) is re-raised
+    after the run's MCAP was closed as interrupted."""
+    from swarm_fmu.scenario.loader import ScenarioError
     from ..assemble import SetupError, execute
 
     t0 = time.perf_counter()
     row = {"status": "ok", "error": "", "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    how = task.get("log") or {"mode": "path"}
+    scratch = None
 
     def finish(**fields):
         row.update(fields, wall_s=time.perf_counter() - t0)
@@ -169,28 +204,47 @@ def run_one(task: dict, deliver=None, stop=None) -> dict:
         return row
 
     try:
-        sc = load_scenario(task["path"], task["overrides"])
+        sc = _load(task)
     except ScenarioError as exc:
         return finish(status="invalid", error=_one_line("; ".join(str(p) for p in exc.problems)))
-    out = Path(task["mcap"])
-    for stale in (out.with_suffix(".failed.mcap"), out.with_suffix(".interrupted.mcap")):
-        stale.unlink(missing_ok=True)
+    except LookupError as exc:                # nothing shipped to this worker
+        return finish(status="failed", error=_one_line(f"setting up the run failed: {exc}"))
+    if how["mode"] == "path":
+        out = Path(task["mcap"])
+        for stale in (out.with_suffix(".failed.mcap"), out.with_suffix(".interrupted.mcap")):
+            stale.unlink(missing_ok=True)
+    else:
+        from .ship import scratch_dir
+        scratch = scratch_dir()
+        out = scratch / Path(task["mcap"]).name
     meta = {**{k: (v if isinstance(v, str) else json.dumps(v)) for k, v in task["meta"].items()},
             "sweep_overrides": json.dumps(task["overrides"])}
     plant = None
-    try:                             # setting up can fail too (e.g. an FMU refusing a parameter)
-        if task["engine"] == "fmu" and task.get("pool", True):
-            fmu_paths = {k: Path(v) for k, v in task["fmu_paths"].items()}
-            plant = PooledFmuPlant(sc, fmu_paths, pool_for(fmu_paths))
-        res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop,
-                      fmu_dir=Path(next(iter(task["fmu_paths"].values()))).parent if task["fmu_paths"] else None)
-    except (SetupError, Exception) as exc:
-        return finish(status="failed", error=_one_line(f"setting up the run failed: {exc}"))
-    if res.interrupt is not None:
-        raise res.interrupt
-    with deferred_signals():
-        fields = dict(status=res.status, error=_one_line(res.message), mcap=str(res.log),
-                      steps=res.summary.steps, t_reached=res.t_reached)
-        if res.status == "ok":
-            fields.update(measure(res.summary, sc.simulation.tolerances_deg))
-        return finish(**fields)
+    try:
+        try:                         # setting up can fail too (e.g. an FMU refusing a parameter)
+            fmu_paths = _fmu_paths(task) if task["engine"] == "fmu" else {}
+            if task["engine"] == "fmu" and task.get("pool", True):
+                plant = PooledFmuPlant(sc, fmu_paths, pool_for(fmu_paths))
+            res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop,
+                          fmu_dir=Path(next(iter(fmu_paths.values()))).parent if fmu_paths else None)
+        except (SetupError, Exception) as exc:
+            return finish(status="failed", error=_one_line(f"setting up the run failed: {exc}"))
+        if res.interrupt is not None:
+            raise res.interrupt
+        with deferred_signals():
+            fields = dict(status=res.status, error=_one_line(res.message), mcap=str(res.log),
+                          steps=res.summary.steps, t_reached=res.t_reached)
+            if res.status == "ok":
+                fields.update(measure(res.summary, sc.simulation.tolerances_deg))
+            if scratch is not None and res.log is not None:
+                from .ship import send_log
+                fields["mcap"] = Path(res.log).name
+                try:
+                    fields["log"] = send_log(res.log, how)
+                except Exception as exc:           # e.g. the object store refused the put
+                    fields.update(status="lost", error=_one_line(f"the log could not be sent: {exc!r}"),
+                                  mcap="")
+            return finish(**fields)
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)

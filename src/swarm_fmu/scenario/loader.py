@@ -179,6 +179,18 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
                                      f" {type(exc).__name__}: {exc}")]) from exc
 
 
+def merged_text(path) -> str:
+    """The file at ``path`` with its ``extends`` chain merged in, before any ``--set``, as YAML
+    text: ``load_scenario(file holding it, overrides)`` then gives what ``load_scenario(path,
+    overrides)`` gives, without reading ``path`` or its bases (a sweep ships it to its
+    workers). Raises ScenarioError if the file or a base cannot be read or parsed."""
+    path = Path(os.fspath(path))
+    doc, _, problems = _load_doc(path, str(path), (os.path.realpath(path),))
+    if doc is None or problems:
+        raise ScenarioError(problems or [Problem(str(path), 1, 1, "", "cannot merge the scenario")])
+    return _effective_text(doc)
+
+
 def load_or_report(path, overrides: Iterable[str], prog: str, stream=None) -> Scenario | None:
     """For command-line tools: the scenario, with its warnings printed; or None after printing
     every problem (one per line) and a closing line saying nothing was done."""
