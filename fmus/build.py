@@ -40,7 +40,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SCRIPTS = {"SatelliteDynamics": "swarm_fmu_dynamics.py",
            "AttitudeReference": "swarm_fmu_reference.py",
-           "AttitudeController": "swarm_fmu_controller.py"}
+           "AttitudeController": "swarm_fmu_controller.py",
+           "ReactionWheels": "swarm_fmu_wheels.py"}
 BASE = HERE / "swarm_fmu_slave.py"
 LOADER_SRC = HERE / "loader" / "swarm_fmu_loader.c"
 HASH_FILE = "BUILD-HASH"

@@ -83,6 +83,7 @@ UNITS = {
     "rad/s2": ({"s": -2, "rad": 1}, 1.0, {"deg/s2": DEG}),
     "deg": ({"rad": 1}, math.pi / 180.0, {}),
     "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0, {}),
+    "N.m.s": ({"kg": 1, "m": 2, "s": -1}, 1.0, {}),
     "kg.m2": ({"kg": 1, "m": 2}, 1.0, {}),
 }
 DISPLAY = {"rad": "deg", "rad/s": "deg/s"}     # displayUnit of variables in these units

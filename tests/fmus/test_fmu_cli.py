@@ -5,9 +5,9 @@ from swarm_fmu_runner.cli.swarm_fmu import main
 def test_build_then_validate_is_clean(tmp_path, capsys):
     assert main(["build", "-o", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
-        "AttitudeController.fmu", "AttitudeReference.fmu", "SatelliteDynamics.fmu"]
+        "AttitudeController.fmu", "AttitudeReference.fmu", "ReactionWheels.fmu", "SatelliteDynamics.fmu"]
     assert main(["validate", str(tmp_path)]) == 0
-    assert capsys.readouterr().out.count("no problems found") == 3
+    assert capsys.readouterr().out.count("no problems found") == 4
 
 
 def test_validate_reports_a_broken_file_without_a_traceback(tmp_path, capsys):

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # the SI meaning of each unit, written out independently of fmus/swarm_fmu_slave.py
 SI = {"1": {}, "s": {"s": 1}, "1/s": {"s": -1}, "1/s2": {"s": -2}, "rad": {"rad": 1},
       "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2}, "deg": {"rad": 1},
-      "N.m": {"kg": 1, "m": 2, "s": -2}, "kg.m2": {"kg": 1, "m": 2}}
+      "N.m": {"kg": 1, "m": 2, "s": -2}, "N.m.s": {"kg": 1, "m": 2, "s": -1}, "kg.m2": {"kg": 1, "m": 2}}
 FACTOR = {"deg": math.pi / 180}
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 # a unit written at the end of a description, as the FMU scripts did before units were declared
