@@ -1,8 +1,8 @@
 """Plots of a sweep's summary table (summary.csv / summary.parquet of `swarm-run SWEEP.yaml`).
 
-:func:`settling_histogram` draws, per tolerance, the distribution of the settling time over
-the runs that finished ("both errors", the column ``settle_<tol>deg``); runs that never settled
-(``inf``) are counted in the legend, failed runs in the title.
+:func:`settling_histogram` draws, per tolerance (one panel each), the distribution of the
+settling time over the runs that finished ("both errors", the column ``settle_<tol>deg``); runs
+that never settled (``inf``) are counted in the panel's heading, failed runs in the title.
 """
 from __future__ import annotations
 
@@ -29,36 +29,47 @@ def is_sweep_summary(df) -> bool:
 
 
 def settling_histogram(summary, png, tolerances=None, title: str = "", bins: int = 20):
-    """Write a histogram PNG of the settling times; `summary` is a DataFrame or a file path."""
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    """Write a histogram PNG of the settling times; `summary` is a DataFrame or a file path.
+
+    One panel per tolerance, stacked on one time axis (no overlapping translucent bars), each
+    in one opaque colour; its median, range and the count of runs that did not settle are
+    written in the panel's heading, so no legend covers a bar."""
     import numpy as np
+    from swarm_fmu.analysis import HOLD_S
+    from swarm_fmu.plots import COLOURS, new_figure
 
     df = read_summary(summary) if isinstance(summary, (str, Path)) else summary
     tolerances = list(tolerances or tolerances_of(df))
     ok = df[df["status"] == "ok"]
     n_bad = len(df) - len(ok)
-    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
     series = [(tol, ok[f"settle_{tol:g}deg"].astype(float).to_numpy()) for tol in tolerances]
     finite = np.concatenate([v[np.isfinite(v)] for _, v in series]) if series else np.array([])
     edges = np.histogram_bin_edges(finite, bins=bins) if finite.size else np.linspace(0, 1, bins + 1)
-    for tol, v in series:
+    n = max(len(series), 1)
+    fig = new_figure(8, 1.2 + 1.9 * n)
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False).ravel()
+    top = 0
+    for k, (ax, (tol, v)) in enumerate(zip(axes, series)):
         fin = v[np.isfinite(v)]
-        label = f"{tol:g} deg (median {np.median(fin):.2f} s" if fin.size else f"{tol:g} deg ("
-        label += f", {v.size - fin.size} not settled)" if v.size - fin.size else ")"
-        ax.hist(fin, bins=edges, histtype="stepfilled", alpha=0.45, label=label)
-    ax.set_xlabel("settling time of theta_e and theta_ij, s (worst over the swarm)")
-    ax.set_ylabel("runs")
+        counts, _, _ = ax.hist(fin, bins=edges, color=COLOURS[k % len(COLOURS)], edgecolor="white", linewidth=0.6,
+                               gid=f"settle_{tol:g}deg")
+        top = max(top, float(np.max(counts)) if counts.size else 0.0)
+        stats = (f"median {np.median(fin):.2f} s, range {fin.min():.2f}-{fin.max():.2f} s" if fin.size else "no run settled")
+        if v.size - fin.size:
+            stats += f"; {v.size - fin.size} of {v.size} not settled"
+        ax.set_title(f"to {tol:g} deg: {stats}", fontsize=9, loc="left")
+        ax.set_ylabel("runs")
+        ax.grid(axis="y", alpha=0.3)
+        ax.set_axisbelow(True)
+    for ax in axes:
+        ax.set_ylim(0, top * 1.15 + 0.5)
+    axes[-1].set_xlabel(f"settling time of \u03b8_e and \u03b8_ij, worst over the swarm (s); settled = inside the "
+                        f"tolerance for {HOLD_S:g} s before the end")
     head = f"{title}: " if title else ""
-    extra = f", {n_bad} not ok" if n_bad else ""
-    ax.set_title(f"{head}settling times over {len(ok)} runs{extra}")
-    ax.legend(title="tolerance")
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
+    extra = f" ({n_bad} failed, not counted)" if n_bad else ""
+    fig.suptitle(f"{head}settling times over {len(ok)} runs{extra}")
     Path(png).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
-    plt.close(fig)
+    fig.savefig(png, dpi=110)
     return Path(png)
 
 

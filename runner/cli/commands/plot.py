@@ -1,8 +1,11 @@
 """`swarm-fmu plot RUN.mcap [RUN2.mcap ...] -o DIR` and `swarm-fmu plot --remark7 -o DIR`.
 
-From runs (overlaid, labelled by their scenario name): theta_e.png (|theta_ei| per satellite,
+From runs (overlaid, labelled by --label, else by their scenario name and what differs
+between runs of one scenario, e.g. "paper (h = 1 ms)"): theta_e.png (|theta_ei| per satellite,
 the paper's Figs. 3/5/7/9), theta_ij.png (|theta_ij| per pair, Figs. 4/6/8/10), and per run
 torque_<label>.png (commanded vs applied) and network_<label>.png (delays and weights).
+Above 8 satellites (28 pairs, 12 links) the figures draw envelopes (median, worst, the 10-90 %
+band) and the worst three by name instead of one curve per member (swarm_fmu.plots).
 With --remark7: fig1_remark7_tl_tf.png and fig2_remark7_tt_tf.png (Figs. 1 and 2).
 """
 import re
@@ -17,6 +20,8 @@ def register(sub):
     p.add_argument("--tol", type=float, nargs="+", default=[1.0, 0.1, 0.01], metavar="DEG",
                    help="tolerance lines, deg (default 1 0.1 0.01)")
     p.add_argument("--title", default="", help="title of the error figures")
+    p.add_argument("--label", action="append", default=None, metavar="TEXT",
+                   help="legend label of a run, once per RUN.mcap in order (default: the scenario name)")
     p.add_argument("--no-per-run", action="store_true", help="only the overlaid error figures")
     p.add_argument("--remark7", action="store_true", help="also Figs. 1 and 2 from Remark 7's closed forms")
     p.add_argument("--a", type=float, default=1.0, help="Remark 7: a (default 1, see docs/reproduction.md)")
@@ -55,8 +60,12 @@ def run(args) -> int:
         for t in tables:
             name = f"{args.prefix}settling-times.png" if len(tables) == 1 else f"{args.prefix}{Path(t).parent.name}-settling-times.png"
             written.append(sweep_plots.settling_histogram(t, out / name, title=args.title or ""))
+    if args.label and len(args.label) != len(args.runs):
+        print(f"swarm-fmu plot: {len(args.label)} --label for {len(args.runs)} runs (give one per RUN.mcap)",
+              file=sys.stderr)
+        return 2
     if args.runs:
-        runs = plots.load_runs(args.runs)
+        runs = plots.load_runs(args.runs, labels=args.label)
         pre = args.prefix
         title = args.title
         written.append(plots.save(plots.fig_theta_e(runs, args.tol, title and f"{title}: relative attitude errors"),
