@@ -18,6 +18,7 @@ import numpy as np
 
 from swarm_fmu.analysis import pair_angles_deg_array, settling_time
 from swarm_fmu.network.make import make_network
+from swarm_fmu.wiring.check import FmuInterfaceError
 
 from .fmi import FmuError
 from .master import Progress, run
@@ -26,14 +27,63 @@ from .plant import Plant
 from .sinks import McapSink, SummarySink
 
 
+class DirectEngineRefused(FmuInterfaceError):
+    """The direct engine runs the built-in models only."""
+
+
+def check_fmus(scenario, fmu_paths: dict):
+    """(wiring, problems): whether every FMU the scenario names fits its role or connections
+    (swarm_fmu.wiring.check), read from the modelDescriptions, before anything is instantiated."""
+    from fmpy import read_model_description
+    from swarm_fmu.scenario.errors import Problem
+    from swarm_fmu.wiring import swarm_wiring
+    from swarm_fmu.wiring.check import check_wiring
+    wiring = swarm_wiring(scenario)
+    problems, mds, seen = [], {}, {}
+    for c in wiring.components:
+        if c.role == "network" or c.entry is None:
+            continue
+        e = c.entry
+        if c.fmu is None and c.model not in fmu_paths:
+            problems.append(Problem(e.pos.file, e.pos.line, e.pos.column, e.path,
+                                    f"no built-in FMU named {c.model!r}", "one of " + ", ".join(sorted(fmu_paths))))
+            continue
+        src = c.fmu or str(fmu_paths[c.model])
+        if src not in seen:
+            try:
+                seen[src] = read_model_description(src)
+            except Exception as exc:      # not a zip, no modelDescription.xml, not FMI 2.0 ...
+                seen[src] = None
+                problems.append(Problem(e.pos.file, e.pos.line, e.pos.column, e.path,
+                                        f"cannot read {src} as an FMI 2.0 FMU: {exc}"))
+        if seen[src] is not None:
+            if seen[src].coSimulation is None:
+                problems.append(Problem(e.pos.file, e.pos.line, e.pos.column, e.path,
+                                        f"{src} is not a Co-Simulation FMU"))
+            else:
+                mds[c.name] = seen[src]
+    problems += check_wiring(wiring, mds)
+    return wiring, list(dict.fromkeys(problems))
+
+
 def make_plant(scenario, engine: str, fmu_dir=None) -> Plant:
-    """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct"."""
+    """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct".
+    Raises FmuInterfaceError (every problem) if the scenario's own FMUs do not fit."""
     if engine == "direct":
+        if scenario.uses_own_fmus:
+            raise DirectEngineRefused(["the direct engine runs the built-in models only; this scenario names"
+                                       " its own FMUs (fmus: / components:): use --engine fmu"])
         from .plant_direct import DirectPlant
         return DirectPlant(scenario)
     from swarm_fmu_fmus.build import ensure_built
     from .plant_fmu import FmuPlant
-    return FmuPlant(scenario, ensure_built(fmu_dir))
+    paths = ensure_built(fmu_dir)
+    wiring = None
+    if scenario.uses_own_fmus:
+        wiring, problems = check_fmus(scenario, paths)
+        if problems:
+            raise FmuInterfaceError(problems)
+    return FmuPlant(scenario, paths, wiring)
 
 
 class SetupError(Exception):
@@ -55,14 +105,17 @@ class Outcome:
         return max(self.summary.steps - 1, 0) * self.summary.h
 
 
-def metadata(scenario, engine: str, extra: dict | None = None) -> dict[str, str]:
-    """The MCAP's ``swarm_fmu`` metadata record of a run."""
+def metadata(scenario, engine: str, extra: dict | None = None, plant=None) -> dict[str, str]:
+    """The MCAP's ``swarm_fmu`` metadata record of a run: the settings, the ``--set`` overrides,
+    and (``fmus``, JSON) the model name, GUID and sha256 of every FMU the run used."""
+    import json
     import swarm_fmu
     sim = scenario.simulation
     meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
             "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
             "log_every": str(sim.log_every), "substeps": str(sim.substeps),
-            "overrides": " ".join(scenario.overrides)}
+            "overrides": " ".join(scenario.overrides),
+            "fmus": json.dumps(getattr(plant, "sources", {}), sort_keys=True)}
     meta.update({k: str(v) for k, v in (extra or {}).items()})
     return meta
 
@@ -73,11 +126,11 @@ def attachments(scenario) -> list[tuple[str, bytes, str]]:
              "application/yaml")]
 
 
-def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None):
+def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None):
     from swarm_fmu.mcaplog.writer import McapRecorder
     return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
                         links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
-                        metadata=metadata(scenario, engine, extra_meta), attachments=attachments(scenario))
+                        metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario))
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
@@ -91,6 +144,8 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
         network = make_network(scenario)
         if plant is None:
             plant = make_plant(scenario, engine, fmu_dir)
+    except FmuInterfaceError:          # the scenario's FMUs do not fit: a usage error (exit 2)
+        raise
     except Exception as e:
         if plant is not None:
             plant.close()
@@ -99,7 +154,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     rec = None
     try:
         if out is not None:
-            rec = open_recorder(scenario, out, engine, extra_meta)
+            rec = open_recorder(scenario, out, engine, extra_meta, plant)
     except BaseException:
         plant.close()
         raise

@@ -66,6 +66,7 @@ def main(argv=None) -> int:
 
 def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int:
     """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code."""
+    from swarm_fmu.wiring.check import FmuInterfaceError
     from ..assemble import SetupError, execute as execute_run
     from ..master import Progress
     from ..signals import StopOnSignal
@@ -79,6 +80,12 @@ def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int
     try:
         with StopOnSignal() as stop:   # from here on a signal stops the run at a step boundary
             res = execute_run(scenario, out, engine, fmu_dir=fmu_dir, stop=stop, progress=progress)
+    except FmuInterfaceError as e:     # the scenario's own FMUs do not fit: nothing written
+        for p in e.problems:
+            print(p, file=sys.stderr)
+        print(f"swarm-run: {len(e.problems)} problem(s) with the scenario's FMUs; nothing was run or written.",
+              file=sys.stderr)
+        return EXIT_USAGE
     except SetupError as e:            # before any output exists
         print(f"swarm-run: could not set up the {engine} engine: {e}", file=sys.stderr)
         return EXIT_FAILED

@@ -37,7 +37,7 @@ def test_same_scenario_and_seed_give_identical_messages_and_files(paper, fmu_dir
     assert a.read_bytes() == b.read_bytes()              # no wall time anywhere in the file
     meta = read_metadata(a)
     assert set(meta["swarm_fmu"]) == {"version", "scenario", "h", "t_end", "seed", "engine", "log_every", "substeps",
-                                     "overrides"}
+                                     "overrides", "fmus"}
     assert set(meta["swarm_fmu_status"]) == {"status", "steps", "t_last_ns"}
 
     d = swarm_run(paper, tmp_path / "d.mcap", "--engine", "direct")

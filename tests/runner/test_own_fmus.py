@@ -1,0 +1,82 @@
+"""A user's own FMU fills a role: a rigid body with its own variable names, built apart from this
+project (plain pythonfmu, numpy; tests/runner/data/own_rigid_body.py), through `fmus.dynamics`
+with a `map`, for every satellite and for one; without the map it is refused before anything runs."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm_fmu import read_mcap
+
+HERE = Path(__file__).resolve().parent
+PAPER = HERE.parents[1] / "scenarios" / "paper.yaml"
+MAP = "{torque_B: tau, sigma_BN: mrp, omega_BN_B: rate, J: inertia, sigma0: mrp0, omega0: rate0, disturbance_B: dist, substeps: n_sub}"
+SHORT = ["--set", "simulation.t_end=10", "--set", "simulation.log_every=1"]
+
+
+@pytest.fixture(scope="module")
+def own_fmu(tmp_path_factory):
+    out = tmp_path_factory.mktemp("own_fmu")
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(HERE / "data" / "own_rigid_body.py"),
+                    "-d", str(out)], check=True, cwd=out, stdout=subprocess.DEVNULL)
+    return out / "MyRigidBody.fmu"
+
+
+def swarm_run(*args):
+    from swarm_fmu_runner.cli.swarm_run import main
+    return main([str(a) for a in args])
+
+
+def states(path):
+    frames = read_mcap(path)
+    return {k: frames[k][[f"sigma_BN[{i}]" for i in (1, 2, 3)] + [f"omega_BN_B[{i}]" for i in (1, 2, 3)]].to_numpy()
+            for k in frames if k.endswith("/state")}
+
+
+@pytest.fixture(scope="module")
+def builtin(fmu_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("builtin") / "paper.mcap"
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT) == 0
+    return states(out)
+
+
+def test_own_dynamics_for_every_satellite_reproduces_the_builtin_run(own_fmu, builtin, fmu_dir, tmp_path):
+    out = tmp_path / "own.mcap"
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT,
+                     "--set", f"fmus={{dynamics: {{fmu: {own_fmu}, map: {MAP}}}}}") == 0
+    own = states(out)
+    assert own.keys() == builtin.keys() and len(own) == 4
+    for k in own:
+        assert own[k].shape == builtin[k].shape == (1001, 6)
+        assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k
+        assert np.max(np.abs(own[k][-1] - own[k][0])) > 1e-3          # it moved: not a trivial match
+
+
+def test_own_dynamics_for_one_satellite_only(own_fmu, builtin, fmu_dir, tmp_path):
+    out = tmp_path / "one.mcap"
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT,
+                     "--set", f"satellites.sat2.fmus={{dynamics: {{fmu: {own_fmu}, map: {MAP}}}}}") == 0
+    own = states(out)
+    for k in own:
+        assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k
+    from swarm_fmu.mcaplog.reader import read_metadata
+    assert "MyRigidBody" in read_metadata(out)["swarm_fmu"]["fmus"]
+
+
+def test_without_the_map_it_is_refused_naming_torque_B_and_nothing_is_written(own_fmu, fmu_dir, tmp_path, capsys):
+    out = tmp_path / "nomap.mcap"
+    code = swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", "--set", f"fmus.dynamics={own_fmu}")
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "torque_B" in err and "MyRigidBody" in err and "--set" in err      # file:line:col is the --set
+    assert "Traceback" not in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_direct_engine_refuses_own_fmus(own_fmu, tmp_path, capsys):
+    code = swarm_run(PAPER, "-o", tmp_path / "d.mcap", "--engine", "direct", "-q",
+                     "--set", f"fmus={{dynamics: {{fmu: {own_fmu}, map: {MAP}}}}}")
+    assert code == 2 and "direct engine" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
