@@ -59,7 +59,7 @@ def tasks_for(scenario, planner, plans, out_dir, engine: str, fmu_paths):
     width = max(4, len(str(scenario.sweep.total - 1)))
     meta = {"sweep": scenario.name, "sweep_runs": str(scenario.sweep.total),
             "sweep_master_seed": str(scenario.sweep.seed)}
-    where = out_dir.where if hasattr(out_dir, "where") else (lambda name: str(Path(out_dir) / name))
+    where = out_dir.where if not isinstance(out_dir, (str, Path)) else (lambda name: str(Path(out_dir) / name))
     return [{"index": p.index, "path": planner.path, "overrides": planner.overrides(p),
              "mcap": where(f"run-{p.index:0{width}d}.mcap"), "engine": engine,
              "fmu_paths": {k: str(v) for k, v in (fmu_paths or {}).items()},

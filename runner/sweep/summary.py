@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .output import LocalOutput
+from .output import FsspecOutput, LocalOutput
 
 HEAD = ("index", "seed", "status", "error")
 TAIL = ("steps", "t_reached", "wall_s", "worker", "mcap", "overrides")
@@ -43,7 +43,7 @@ def _cell(v):
 class Summary:
     def __init__(self, out_dir, plans, overrides: dict, tolerances, name="summary", title=""):
         """``out_dir``: a folder, or a sweep.output Output (local folder or fsspec URL)."""
-        self.output = out_dir if hasattr(out_dir, "write_bytes") else LocalOutput(out_dir)
+        self.output = out_dir if isinstance(out_dir, (LocalOutput, FsspecOutput)) else LocalOutput(out_dir)
         self.plans = {p.index: p for p in plans}
         self.overrides = overrides
         self.tolerances = tuple(tolerances)

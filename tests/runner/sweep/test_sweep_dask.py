@@ -1,4 +1,5 @@
-"""A small sweep on 2 local Dask workers gives the same summary.csv as the same runs made serially."""
+"""A small sweep on 2 local Dask workers gives the same summary.csv and logs as the same runs made
+serially, with the scenario and the FMUs shipped to the workers and every log sent back."""
 import pandas as pd
 import pytest
 
@@ -17,11 +18,19 @@ disperse:
 
 
 @pytest.mark.slow
-def test_two_dask_workers_match_serial(sweep_file, fmu_dir, tmp_path, swarm_run, table):
+def test_two_dask_workers_match_serial(sweep_file, fmu_dir, tmp_path, swarm_run, table, monkeypatch):
+    # every log comes back from the workers in 4 kB chunks (sweep.ship), not inline
+    monkeypatch.setenv("SWARM_FMU_LOG_INLINE_MAX", "1000")
+    monkeypatch.setenv("SWARM_FMU_LOG_CHUNK", "4096")
+    from swarm_fmu_runner.sweep import dask as sweep_dask
+    pulled, receive = [], sweep_dask._receive
+    monkeypatch.setattr(sweep_dask, "_receive", lambda c, o, info, chunk: (pulled.append(
+        ("held" in info, -(-info["size"] // chunk))), receive(c, o, info, chunk))[1])
     path = sweep_file(SWEEP, t_end=0.5)
     serial, dask = tmp_path / "serial", tmp_path / "dask"
     assert swarm_run(path, "--workers", 0, "-o", serial, "--fmu-dir", fmu_dir, "-q") == 0
     assert swarm_run(path, "--workers", 2, "-o", dask, "--fmu-dir", fmu_dir, "-q") == 0
+    assert len(pulled) == 4 and all(held and chunks > 1 for held, chunks in pulled)
     a, b = table(serial / "summary.csv"), table(dask / "summary.csv")
     assert len(a) == 4 and list(a["index"]) == [0, 1, 2, 3] and (a["status"] == "ok").all()
     pd.testing.assert_frame_equal(a, b, check_exact=True)
