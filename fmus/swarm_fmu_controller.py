@@ -32,7 +32,12 @@ class AttitudeController(SwarmSlave):
         self.vr_d0 = self.param("d0", (0.02,), "switching gain d0", "rad/s2")
         self.vr_umax = self.param("u_max", (1.0,), "torque limit per axis (if limit_torque)", "N.m")
         self.vr_bl = self.param("boundary_layer", (0.0,), "0: exact sgn(s); > 0: sat(s/boundary_layer)", "1/s")
-        self.str_param("manifold", "fsm", "sliding manifold: fsm | lsm | tsm")
+        # The manifold as an Integer, for hosts that set no Strings (fmpy's simulate_ssp): 1 fsm,
+        # 2 lsm, 3 tsm; 0 (the start value) leaves the choice to the String `manifold`, kept for
+        # hosts and archives that set it. swarm-run and the SSP export set manifold_kind.
+        self.int_param("manifold_kind", 0, "sliding manifold: 1 fsm, 2 lsm, 3 tsm; "
+                       "0: as the String manifold says", 0, len(KINDS))
+        self.str_param("manifold", "fsm", "sliding manifold: fsm | lsm | tsm (used when manifold_kind = 0)")
         self.bool_param("limit_torque", True, "clip each torque component to +-u_max")
         own = self.input("sigma_BN", Z3, "own MRP sigma_BN", "1")
         self.input("omega_BN_B", Z3, "own body rate", "rad/s")
@@ -82,11 +87,18 @@ class AttitudeController(SwarmSlave):
             p.append(f"boundary_layer: must be >= 0, got {r[self.vr_bl]}")
         if self.manifold not in KINDS:
             p.append(f"manifold: must be one of {', '.join(KINDS)}, got {self.manifold!r}")
+        elif self.manifold_kind and self.manifold not in (KINDS[0], self._kind()):
+            p.append(f"manifold_kind = {self.manifold_kind} ({self._kind()}) and manifold = "
+                     f"{self.manifold!r} disagree: set one of them")
         return p
+
+    def _kind(self):
+        """The manifold in use: manifold_kind if non-zero, else the String manifold."""
+        return KINDS[self.manifold_kind - 1] if self.manifold_kind else self.manifold
 
     def initialize(self):
         r = self.r
-        m = Manifold(self.manifold, r[self.vr_a], r[self.vr_b], r[self.vr_alpha], r[self.vr_eps])
+        m = Manifold(self._kind(), r[self.vr_a], r[self.vr_b], r[self.vr_alpha], r[self.vr_eps])
         self.params = control.ControlParams(self._J0(), m, r[self.vr_d0],
                                             r[self.vr_umax] if self.limit_torque else None, r[self.vr_bl])
         self.tracking = None

@@ -1,6 +1,6 @@
 """Run an exported archive in libcosim (libcosimpy) or Ecos (ecospy), both loading it as SSP.
 
-    python -m swarm_fmu_runner.ssp_tools {libcosim|ecos} ARCHIVE N_STEPS OUT.npz
+    python -m swarm_fmu_runner.ssp_tools {libcosim|ecos} ARCHIVE N_STEPS OUT.npz   (--help: usage)
 
 writes `x`, the state_record() columns after steps 1..N (t_1 .. t_N), and `params`, every
 value the .ssv files bind (bound_parameters order), read back from the tool after the run, as
@@ -85,8 +85,26 @@ def bound_parameters(wiring, connectors) -> list[tuple[str, str, str]]:
     return [(c.name, name, connectors[c.name][name][1]) for c in wiring.components for name, _ in c.parameters]
 
 
+def _parser():
+    import argparse
+    ap = argparse.ArgumentParser(
+        prog="python -m swarm_fmu_runner.ssp_tools",
+        description="Run an exported SSP archive in libcosim (libcosimpy) or Ecos (ecospy) and save "
+                    "the satellites' states after steps 1..N and the parameter values read back.",
+        epilog="Run it in a process of its own (the FMUs execute in this interpreter). libcosim's "
+               "log level is set to ERROR here (log_output_level); at its default it prints a few "
+               "hundred debug lines while it loads an archive. "
+               "Needs pip install libcosimpy==0.0.6, or ecospy==0.7.2 tbb.")
+    ap.add_argument("tool", choices=sorted(RUNNERS), help="the co-simulation tool")
+    ap.add_argument("archive", help="the .ssp archive (swarm-fmu export-ssp)")
+    ap.add_argument("n_steps", type=int, help="number of steps of h to run")
+    ap.add_argument("out", help=".npz to write: x (states, one row per step), params (as strings)")
+    return ap
+
+
 def main(argv=None):
-    tool, archive, n_steps, out = (argv or sys.argv[1:])[:4]
+    args = _parser().parse_args(argv)
+    tool, archive, n_steps, out = args.tool, args.archive, args.n_steps, args.out
     import swarm_fmu.network  # noqa: F401  (the host's package first, before an FMU's bundled copy)
     wiring, connectors = read_ssp(archive)
     x, values = RUNNERS[tool](archive, int(n_steps), state_record(wiring), bound_parameters(wiring, connectors))

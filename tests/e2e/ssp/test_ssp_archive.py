@@ -126,7 +126,9 @@ def test_parameter_values_are_the_scenarios(archive, paper20):
         got = {k: float(v) for k, (kind, v) in ctl.items() if kind == "Real" and k != "u_max"}
         assert got == want_ctl
         assert ctl["limit_torque"] == ("Boolean", "false")  # u_max: null
-        assert ctl["manifold"] == ("String", c.manifold)
+        # the Integer manifold_kind (1 fsm, 2 lsm, 3 tsm), not the String: hosts like fmpy set no Strings
+        assert ctl["manifold_kind"] == ("Integer", str({"fsm": 1, "lsm": 2, "tsm": 3}[c.manifold]))
+        assert "manifold" not in ctl
     ref = ssv_values(archive, "reference")
     r = paper20.reference
     for name, vec in (("amplitude", r.amplitude), ("period", r.period), ("phase", r.phase), ("sigma0", r.sigma0)):
