@@ -114,7 +114,7 @@ def metadata(scenario, engine: str, extra: dict | None = None, plant=None) -> di
     meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
             "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
             "log_every": str(sim.log_every), "substeps": str(sim.substeps),
-            "overrides": " ".join(scenario.overrides),
+            "overrides": json.dumps(list(scenario.overrides)),
             "fmus": json.dumps(getattr(plant, "sources", {}), sort_keys=True)}
     meta.update({k: str(v) for k, v in (extra or {}).items()})
     return meta
@@ -124,6 +124,47 @@ def attachments(scenario) -> list[tuple[str, bytes, str]]:
     return [("scenario.yaml", scenario.source_text.encode("utf-8"), "application/yaml"),
             ("effective.yaml", (scenario.effective_text or scenario.source_text).encode("utf-8"),
              "application/yaml")]
+
+
+#: the metadata keys every run writes; any other key (a sweep's) is carried over by from_log
+RUN_KEYS = ("version", "scenario", "h", "t_end", "seed", "engine", "log_every", "substeps", "overrides", "fmus")
+
+
+class LogError(ValueError):
+    """A log that cannot be re-made (not a swarm-fmu MCAP, or it lacks what a run records)."""
+
+
+def from_log(path):
+    """(scenario, engine, extra metadata) of the run recorded in the MCAP at ``path``: the
+    effective (merged) scenario it carries, with its original file text and ``--set`` overrides
+    for the new log's own record, so that the re-made MCAP is byte-identical where the FMUs are."""
+    import dataclasses
+    import json
+    import os
+    import tempfile
+    from swarm_fmu.mcaplog.reader import _load
+    from swarm_fmu.scenario.loader import load_scenario
+    try:
+        log = _load(path, messages=False)
+    except Exception as e:  # noqa: BLE001 - not an MCAP, truncated, bad CRC ...
+        raise LogError(f"{path}: cannot read it as an MCAP log: {e}") from None
+    meta = log.metadata.get("swarm_fmu")
+    if meta is None or "effective.yaml" not in log.attachments or "scenario.yaml" not in log.attachments:
+        raise LogError(f"{path}: not a swarm-fmu run log (no swarm_fmu metadata or no effective.yaml)")
+    effective = log.attachments["effective.yaml"].decode("utf-8")
+    with tempfile.TemporaryDirectory(prefix="swarm_fmu_from_") as tmp:
+        f = os.path.join(tmp, f"{meta.get('scenario', 'scenario')}.yaml")
+        with open(f, "w", encoding="utf-8") as fh:
+            fh.write(effective)
+        sc = load_scenario(f)
+    try:
+        overrides = tuple(json.loads(meta.get("overrides", "[]")))
+    except ValueError:                 # a log of an older version: space-separated
+        overrides = tuple(meta.get("overrides", "").split())
+    sc = dataclasses.replace(sc, source_text=log.attachments["scenario.yaml"].decode("utf-8"),
+                             overrides=overrides, effective_text=effective)
+    extra = {k: str(v) for k, v in meta.items() if k not in RUN_KEYS}
+    return sc, meta.get("engine", "fmu"), extra
 
 
 def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None):

@@ -17,7 +17,10 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = exits.OK, exits.FAILED, exits.USAGE
 
 def _parser():
     ap = argparse.ArgumentParser(prog="swarm-run", description="Run a swarm-fmu scenario and log it to MCAP.")
-    ap.add_argument("scenario", help="scenario YAML file")
+    ap.add_argument("scenario", nargs="?", help="scenario YAML file")
+    ap.add_argument("--from", dest="from_log", metavar="LOG.mcap",
+                    help="re-make the run recorded in LOG.mcap: its effective scenario (extends and --set"
+                         " already applied) and its engine; byte-identical where the FMUs are the same")
     ap.add_argument("-o", "--output", help="MCAP file to write (default: the scenario's output.path, "
                                            "else out/<scenario name>.mcap)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
@@ -25,6 +28,9 @@ def _parser():
     ap.add_argument("--engine", choices=("fmu", "direct"), default="fmu",
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
     ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
+    ap.add_argument("--check", action="store_true",
+                    help="validate the scenario and list its links (and the satellites cut off, if the "
+                         "graph is not strongly connected); run nothing, write nothing (exit 0 or 2)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary table")
     ap.add_argument("--workers", type=int, default=None,
                     help="sweeps: number of local Dask worker processes (default: the number of cores)")
@@ -38,25 +44,154 @@ def _fmt_time(x):
     return "not settled" if x is None else f"{x:.2f} s"
 
 
+SATURATED_NOTE = 0.95      #: a satellite saturated in this share of the steps or more gets the note
+
+
+def _num(x, fmt):
+    return "" if x is None or x != x else format(x, fmt)
+
+
 def print_summary(rows, tolerances, wall, sim_time, out):
-    head = ["", *[f"settle {tol:g} deg" for tol in tolerances], "final deg", "peak |u| N.m", "saturated"]
+    """The end-of-run table. Torques: `peak cmd` is the largest |u| component the law commands
+    (before the limit), `peak applied` the largest the dynamics gets (after the limit and any
+    actuator fault); `saturated`: share of the steps in which the command exceeds u_max."""
+    head = ["", *[f"settle {tol:g} deg" for tol in tolerances], "final deg",
+            "peak cmd |u| N.m", "peak applied |u| N.m", "saturated"]
     body = []
     for r in rows:
-        sat = "" if r["saturated_share"] != r["saturated_share"] else f"{100 * r['saturated_share']:.1f} %"
-        peak = "" if r["peak_torque"] != r["peak_torque"] else f"{r['peak_torque']:.3g}"
-        body.append([r["name"], *[_fmt_time(x) for x in r["settling"]], f"{r['final_deg']:.3g}", peak, sat])
+        sat = r["saturated_share"]
+        body.append([r["name"], *[_fmt_time(x) for x in r["settling"]], f"{r['final_deg']:.3g}",
+                     _num(r["peak_torque"], ".3g"), _num(r.get("peak_applied_torque"), ".3g"),
+                     "" if sat != sat else f"{100 * sat:.1f} %"])
     widths = [max(len(str(row[i])) for row in [head] + body) for i in range(len(head))]
     for row in [head] + body:
         print("  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(row, widths))))
+    mostly = [r["name"] for r in rows if r["saturated_share"] == r["saturated_share"]
+              and r["saturated_share"] >= SATURATED_NOTE]
+    if mostly:
+        print(f"note: the torque limit clips the command in >= {100 * SATURATED_NOTE:.0f} % of the steps"
+              f" ({', '.join(mostly)}): the run shows the actuator limit more than the law; without the"
+              " limit: scenarios/paper-nolimit.yaml (the paper), --set controller.u_max=null (any scenario)")
     print(f"wall time {wall:.2f} s for {sim_time:g} s simulated (real-time factor {sim_time / wall:.1f}x); log: {out}")
 
 
+def strongly_connected_components(n: int, links) -> list[list[int]]:
+    """The strongly connected components of the directed graph on satellites 0..n-1 with an
+    edge sender -> receiver per link (iterative Tarjan), each sorted, largest first."""
+    adj = [[] for _ in range(n)]
+    for ln in links:
+        adj[ln.sender].append(ln.receiver)
+    index, low, on, stack, comps, counter = [None] * n, [0] * n, [False] * n, [], [], 0
+    for root in range(n):
+        if index[root] is not None:
+            continue
+        work = [(root, 0)]
+        while work:
+            v, i = work.pop()
+            if i == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on[v] = True
+            if i < len(adj[v]):
+                work.append((v, i + 1))
+                w = adj[v][i]
+                if index[w] is None:
+                    work.append((w, 0))
+                elif on[w]:
+                    low[v] = min(low[v], index[w])
+                continue
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on[w] = False
+                    comp.append(w)
+                    if w == v:
+                        break
+                comps.append(sorted(comp))
+            if work:                                  # back in the caller: propagate low
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+    return sorted(comps, key=lambda c: (-len(c), c[0]))
+
+
+def cut_off(scenario) -> list[tuple[str, str]]:
+    """(satellite, why) for every satellite outside the largest strongly connected group of the
+    links: 'hears no one of the main group' (no path from it to this satellite), 'no one of the
+    main group hears it' (no path back), or both. Empty if the graph is strongly connected."""
+    n, links = len(scenario.satellites), scenario.network.links
+    comps = strongly_connected_components(n, links)
+    if len(comps) <= 1:
+        return []
+    main = set(comps[0])
+    fwd, bwd = [[] for _ in range(n)], [[] for _ in range(n)]
+    for ln in links:
+        fwd[ln.sender].append(ln.receiver)
+        bwd[ln.receiver].append(ln.sender)
+
+    def reach(adj):
+        seen, todo = set(main), list(main)
+        while todo:
+            for b in adj[todo.pop()]:
+                if b not in seen:
+                    seen.add(b)
+                    todo.append(b)
+        return seen
+    hears, heard = reach(fwd), reach(bwd)    # reachable from the main group / reaching it
+    out = []
+    for k, sat in enumerate(scenario.satellites):
+        if k in main:
+            continue
+        why = [w for w, ok in (("hears no one of the main group", k in hears),
+                               ("no one of the main group hears it", k in heard)) if not ok]
+        out.append((sat.name, "; ".join(why)))
+    return out
+
+
+def print_check(scenario, out) -> None:
+    """`swarm-run --check`: what the scenario is, its links by receiver, who is cut off."""
+    sim, sats, links = scenario.simulation, scenario.satellites, scenario.network.links
+    print(f"{scenario.name}: valid; {len(sats)} satellites, {len(links)} links, t_end {sim.t_end:g} s,"
+          f" h {sim.h:g} s ({sim.n_steps} steps)")
+    if scenario.sweep is not None:
+        print(f"sweep: {scenario.sweep.total} runs ({scenario.sweep.points} grid points x {scenario.sweep.runs})")
+    print("links (receiver <- senders):")
+    senders = {k: [] for k in range(len(sats))}
+    for ln in links:
+        senders[ln.receiver].append(ln.sender_name)
+    width = max(len(s.name) for s in sats)
+    for k, sat in enumerate(sats):
+        print(f"  {sat.name.ljust(width)} <- {', '.join(senders[k]) if senders[k] else '(no one)'}")
+    cut = cut_off(scenario)
+    if cut:
+        comps = strongly_connected_components(len(sats), links)
+        main = ", ".join(sats[k].name for k in comps[0][:8]) + (", ..." if len(comps[0]) > 8 else "")
+        print(f"not strongly connected: {len(comps)} groups; the main group (the largest) has"
+              f" {len(comps[0])} of {len(sats)} satellites ({main}); cut off:")
+        for name, why in cut:
+            print(f"  {name}: {why}")
+    elif len(sats) > 1:
+        print("strongly connected: every satellite hears from every other, directly or through others")
+    print(f"nothing was run or written (a run would write {out})")
+
+
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    ap = _parser()
+    args = ap.parse_args(argv)
+    if (args.scenario is None) == (args.from_log is None):
+        ap.print_usage(sys.stderr)
+        print("swarm-run: give a scenario file or --from LOG.mcap (one of them)", file=sys.stderr)
+        return EXIT_USAGE
+    if args.from_log is not None:
+        return _remake(args)
     from swarm_fmu.scenario.loader import load_or_report
     scenario = load_or_report(args.scenario, args.overrides, "swarm-run")
     if scenario is None:
         return EXIT_USAGE
+    if args.check:
+        print_check(scenario, exits.run_output(scenario, args.output))
+        return EXIT_OK
     if scenario.sweep is not None:           # many runs: one MCAP each plus summary.csv
         from ..sweep import run_sweep
         return run_sweep(scenario, args)
@@ -64,7 +199,31 @@ def main(argv=None) -> int:
     return execute(scenario, out, engine=args.engine, fmu_dir=args.fmu_dir, quiet=args.quiet)
 
 
-def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int:
+def _remake(args) -> int:
+    """swarm-run --from LOG.mcap [-o OUT]: the logged run again (default output: the log's own
+    name with .remade.mcap, so the original is never replaced)."""
+    from swarm_fmu.scenario.loader import ScenarioError
+    from ..assemble import LogError, from_log
+    if args.overrides:
+        print("swarm-run: --from re-makes a run as it was; --set does not apply (edit its effective.yaml"
+              " attachment instead)", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        scenario, engine, extra = from_log(args.from_log)
+    except LogError as e:
+        print(f"swarm-run: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except ScenarioError as e:
+        for p in e.problems:
+            print(p, file=sys.stderr)
+        print(f"swarm-run: the scenario recorded in {args.from_log} does not load here; nothing was run",
+              file=sys.stderr)
+        return EXIT_USAGE
+    out = Path(args.output) if args.output else Path(args.from_log).with_suffix(".remade.mcap")
+    return execute(scenario, out, engine=engine, fmu_dir=args.fmu_dir, quiet=args.quiet, extra_meta=extra)
+
+
+def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False, extra_meta=None) -> int:
     """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code."""
     from swarm_fmu.wiring.check import FmuInterfaceError
     from ..assemble import SetupError, execute as execute_run
@@ -79,7 +238,8 @@ def execute(scenario, out: Path, engine="fmu", fmu_dir=None, quiet=False) -> int
     progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
     try:
         with StopOnSignal() as stop:   # from here on a signal stops the run at a step boundary
-            res = execute_run(scenario, out, engine, fmu_dir=fmu_dir, stop=stop, progress=progress)
+            res = execute_run(scenario, out, engine, fmu_dir=fmu_dir, stop=stop, progress=progress,
+                              extra_meta=extra_meta)
     except FmuInterfaceError as e:     # the scenario's own FMUs do not fit: nothing written
         for p in e.problems:
             print(p, file=sys.stderr)

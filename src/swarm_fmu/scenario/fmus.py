@@ -118,7 +118,7 @@ def _params(ck: Checker, f: Field | None) -> tuple[dict, dict]:
 def entry(ck: Checker, f: Field, allow_lag: bool = True) -> FmuEntry | None:
     """An ENTRY: a path / model name, or {fmu, map, parameters[, accept_lag]}."""
     if isinstance(f.value, str):
-        ref = _fmu_ref(ck, f)
+        ref = _fmu_ref(ck, f)   # the caller writes an absolute path back into the document
         return None if ref is None else FmuEntry(ref[0], ref[1], pos=f.pos, path=f.path)
     if not ck.mapping(f, ENTRY_KEYS if allow_lag else ENTRY_KEYS[:3], required=("fmu",),
                       what="an .fmu path, or a mapping {fmu, map, parameters}"):
@@ -135,6 +135,8 @@ def entry(ck: Checker, f: Field, allow_lag: bool = True) -> FmuEntry | None:
             lag = g2.value
     if ref is None:
         return None
+    if not ref[1]:                    # the effective document names the file absolutely (re-made anywhere)
+        f.value["fmu"] = ref[0]
     return FmuEntry(ref[0], ref[1], MappingProxyType(mp), MappingProxyType(params), lag, f.pos, f.path,
                     MappingProxyType({**{f"map.{k}": v for k, v in mpos.items()},
                                       **{f"parameters.{k}": v for k, v in ppos.items()}}))
@@ -149,6 +151,8 @@ def role_entries(ck: Checker, f: Field | None, roles) -> Mapping[str, FmuEntry]:
         g = f.child(role)
         if g is not None and g.value is not None and (e := entry(ck, g)) is not None:
             out[role] = e
+            if isinstance(g.value, str) and not e.builtin:
+                f.value[role] = e.fmu
     return MappingProxyType(out)
 
 
@@ -186,6 +190,8 @@ def components(ck: Checker, root: Field) -> tuple[ComponentSpec, ...]:
         sub = PosDict(g.value.pos, {k: g.value[k] for k in ("fmu", "map", "parameters") if k in g.value},
                       key_pos=g.value.key_pos)
         e = entry(ck, Field(sub, g.pos, g.path), allow_lag=False)
+        if e is not None and not e.builtin:
+            g.value["fmu"] = e.fmu
         per_sat = True
         if (p := g.child("per_satellite")) is not None and p.value is not None:
             if isinstance(p.value, bool):
