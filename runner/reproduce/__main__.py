@@ -63,23 +63,24 @@ def run_jobs(jobs, out_dir: Path, workers: int) -> dict:
 def paper_figures(out_dir: Path, fig_dir: Path) -> list[Path]:
     from swarm_fmu import plots
     written = []
-    for stem, which, title, cases in rc.PAPER_FIGURES:
+    for stem, (n_e, n_p), title, cases in rc.PAPER_FIGURES:
         for limited in (True, False):
             keys = cases if limited else tuple(c.replace("paper", "paper-nolimit", 1) for c in cases)
-            runs = plots.load_runs([out_dir / f"{k}.mcap" for k in keys])
+            labels = [rc.FIGURE_LABELS[stem][c] for c in cases]
+            runs = plots.load_runs([out_dir / f"{k}.mcap" for k in keys], labels=labels)
             tag = "limit" if limited else "nolimit"
-            what = "|u_k| <= 1 N m (as in the paper)" if limited else "no torque limit"
-            e, p = stem.split("-")
-            written.append(plots.save(plots.fig_theta_e(runs, rc.MAIN_TOLS, f"{which} ({title}), {what}: relative attitude errors"),
-                                      fig_dir / f"{e}_theta_e_{tag}.png"))
-            written.append(plots.save(plots.fig_theta_ij(runs, rc.MAIN_TOLS, f"{which} ({title}), {what}: attitude maintenance errors"),
-                                      fig_dir / f"fig{p}_theta_ij_{tag}.png"))
+            what = "|u_k| \u2264 1 N m (as in the paper)" if limited else "no torque limit"
+            written.append(plots.save(plots.fig_theta_e(runs, rc.MAIN_TOLS, f"Fig. {n_e} ({title}), {what}: relative attitude errors"),
+                                      fig_dir / f"fig{n_e:02d}_theta_e_{tag}.png"))
+            written.append(plots.save(plots.fig_theta_ij(runs, rc.MAIN_TOLS, f"Fig. {n_p} ({title}), {what}: attitude maintenance errors"),
+                                      fig_dir / f"fig{n_p:02d}_theta_ij_{tag}.png"))
             if stem == "fig03-04":
-                for run in runs:
-                    if "h1ms" not in run.label:
-                        written.append(plots.save(plots.fig_torque(run), fig_dir / f"torque_{run.label}.png"))
-                        if limited:
-                            written.append(plots.save(plots.fig_network(run), fig_dir / "network_paper.png"))
+                run = runs[0]                  # h = 10 ms
+                written.append(plots.save(plots.fig_torque(run, f"Scenario 1, {what}, h = 10 ms: torque commanded (before the limit) and applied"),
+                                          fig_dir / f"torque_{keys[0]}.png"))
+                if limited:
+                    written.append(plots.save(plots.fig_network(run, "Scenario 1's network: the delays and the switching weights of its 12 links"),
+                                              fig_dir / "network_paper.png"))
     for kind, n in (("l", 1), ("t", 2)):
         for a, b in ((1.0, 1.0), (0.6, 0.8)):
             suffix = "" if a == 1.0 else "_a0.6_b0.8"
@@ -112,22 +113,25 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     out, figs = Path(args.out), Path(args.figures)
+    info = out / "run-info.json"          # the wall time of the runs, for a later --figures-only
     if args.figures_only:
         results = json.loads((out / "results.json").read_text())
+        t_runs = json.loads(info.read_text())["runs_wall_s"] if info.is_file() else float("nan")
     else:
         jobs = rc.all_jobs(args.scenarios)
         results = run_jobs(jobs, out, args.jobs)
         (out / "results.json").write_text(json.dumps(results, indent=1))
-    t_runs = time.perf_counter() - t0
-    print(f"reproduce: runs done in {t_runs:.0f} s; figures into {figs}/", flush=True)
+        t_runs = time.perf_counter() - t0
+        info.write_text(json.dumps({"runs_wall_s": t_runs, "processes": args.jobs, "runs": len(jobs)}))
+    t1 = time.perf_counter()
+    print(f"reproduce: runs done in {time.perf_counter() - t0:.0f} s; figures into {figs}/", flush=True)
     figs.mkdir(parents=True, exist_ok=True)
     written = paper_figures(out, figs) + sweep_figures(results, figs)
     from .demand import demand_table
     from .tables import write_tables
     from swarm_fmu.scenario.loader import load_scenario
-    wall = time.perf_counter() - t0
     write_tables(results, args.tables, rc.TOLERANCES, tolerance_keys(), REMARK7_CANDIDATES,
-                 demand_table(load_scenario(Path(args.scenarios) / "paper.yaml")), wall)
+                 demand_table(load_scenario(Path(args.scenarios) / "paper.yaml")), t_runs + time.perf_counter() - t1)
     bad = [k for k, r in results.items() if r["status"] != "ok"]
     print(f"reproduce: {len(written)} figures, tables in {args.tables}" + (f"; FAILED runs: {bad}" if bad else ""))
     print(f"reproduce: total wall time {time.perf_counter() - t0:.1f} s")

@@ -22,14 +22,14 @@ CASES = ("paper", "paper-dist2", "paper-ab", "paper-k0", "paper-k3-2", "paper-k6
 U_MAX = (1, 2, 3, 4, 5, 10, 20, 50, None)          #: N m; None = no limit
 STEPS = (0.02, 0.01, 0.005, 0.002, 0.001)           #: s
 D0_SCALE = (0.5, 1, 2, 4)
-K_I = (0, 0.3, 1, 3, 6)       #: k^i with k^j = (2/3) k^i (the paper's 6/4 and 3/2); 0 = no links (paper-k0)
+K_I = (0, 0.01, 0.03, 0.1, 0.3, 1, 3, 6)   #: k^i with k^j = (2/3) k^i (the paper's 6/4 and 3/2); 0 = no links (paper-k0)
 LONG_T = 300.0      #: coordinated saturated sweeps run to 300 s: at |u| <= 1 they do not settle within 100 s
 
 
 @dataclass(frozen=True)
 class Job:
     key: str                       #: unique id; for cases also the MCAP stem
-    group: str                     #: case | umax | h | d0 | dist2-d0 | engine
+    group: str                     #: case | umax | h | d0 | ki | dist2-d0 | engine | band
     scenario: str                  #: scenario file name in scenarios/
     overrides: tuple = ()
     param: object = None           #: the swept value (None = not a sweep / no limit)
@@ -44,16 +44,18 @@ class Job:
 
     def cost(self) -> float:
         """Relative cost (simulated steps, FMU engine 2x) to schedule the longest jobs first."""
-        h, t_end = 0.01, 100.0
+        h, t_end, sub = 0.01, 100.0, 1
         for ov in self.overrides:
             k, v = ov.split("=", 1)
             if k == "simulation.h":
                 h = float(v)
             elif k == "simulation.t_end":
                 t_end = float(v)
+            elif k == "simulation.substeps":
+                sub = int(v)
         if "h1ms" in self.scenario:
             h = 0.001
-        return t_end / h * (2.0 if self.engine == "fmu" else 1.0) * (1.3 if self.mcap else 1.0)
+        return t_end / h * (2.0 if self.engine == "fmu" else 1.0) * (1.3 if self.mcap else 1.0) * (0.5 + 0.5 * sub)
 
 
 def d0_overrides(folder, scenario_file: str, scale: float, base_file: str | None = None) -> tuple:
@@ -111,9 +113,54 @@ def sweep_jobs(folder) -> list[Job]:
     return jobs
 
 
+#: the settling times that get a band: each is run again with every ENSEMBLE change
+BAND_KEYS = ("paper", "paper-k0", "paper-nolimit", "paper-nolimit-k0", "paper-nolimit-ab",
+             "umax:paper:1", "umax:paper:2", "umax:paper:3", "umax:paper:4", "umax:paper:5",
+             "ki:paper:0.01", "ki:paper:0.03", "ki:paper:0.1", "ki:paper:0.3", "ki:paper:1", "ki:paper:3")
+#: truncation-level changes that leave the model as it is: (name, what it changes)
+ENSEMBLE = (("h=0.02", "control period and RK4 step h = 0.02 s instead of 0.01 s"),
+            ("substeps=2", "2 RK4 substeps per control period instead of 1"),
+            ("sat1.omega0+1e-12", "sat1's omega(0)[0] + 1e-12 rad/s"),
+            ("sat2.sigma0-1e-12", "sat2's sigma(0)[1] - 1e-12"),
+            ("sat3.omega0-1e-12", "sat3's omega(0)[2] - 1e-12 rad/s"),
+            ("sat4.sigma0+1e-12", "sat4's sigma(0)[0] + 1e-12"))
+#: the perturbations: change -> (satellite, initial state, component, delta)
+PERTURB = {"sat1.omega0+1e-12": ("sat1", "omega0", 0, 1e-12), "sat2.sigma0-1e-12": ("sat2", "sigma0", 1, -1e-12),
+           "sat3.omega0-1e-12": ("sat3", "omega0", 2, -1e-12), "sat4.sigma0+1e-12": ("sat4", "sigma0", 0, 1e-12)}
+#: a number whose band (max - min over the ensemble) is at most this is called robust
+ROBUST_S = 0.05
+
+
+def _ensemble_override(folder, job: Job, change: str) -> tuple:
+    from swarm_fmu.scenario.loader import load_scenario
+    if change == "h=0.02":
+        return ("simulation.h=0.02",)
+    if change == "substeps=2":
+        return ("simulation.substeps=2",)
+    sc = load_scenario(job.path, list(job.overrides))
+    names = [x.name for x in sc.satellites]
+    sat, field, k, delta = PERTURB[change]
+    v = [float(x) for x in getattr(sc.satellites[names.index(sat)], field)]
+    v[k] += delta
+    return (f"satellites.{names.index(sat)}.{field}=[{', '.join(repr(x) for x in v)}]",)
+
+
+def band_jobs(folder, jobs) -> list[Job]:
+    """Every BAND_KEYS job again under each ENSEMBLE change (group "band", param = the change)."""
+    by_key = {j.key: j for j in jobs}
+    out = []
+    for key in BAND_KEYS:
+        j = dataclasses.replace(by_key[key], folder=Path(folder))
+        for change, _ in ENSEMBLE:
+            out.append(Job(f"band:{key}:{change}", "band", j.scenario, j.overrides + _ensemble_override(folder, j, change),
+                           change, meta={"base": key}, folder=Path(folder)))
+    return out
+
+
 def all_jobs(folder) -> list[Job]:
     """Every run of the reproduction, its scenario files in ``folder`` (the repository's scenarios/)."""
-    return [dataclasses.replace(j, folder=Path(folder)) for j in case_jobs(folder) + sweep_jobs(folder)]
+    jobs = [dataclasses.replace(j, folder=Path(folder)) for j in case_jobs(folder) + sweep_jobs(folder)]
+    return jobs + band_jobs(folder, jobs)
 
 
 def signature(job: Job) -> str:
@@ -147,10 +194,32 @@ def dedupe(jobs):
     return [j for j in jobs if j.key not in aliases], aliases
 
 
-#: the paper's figures: (file stem, which paper figures, title, cases overlaid)
+#: the paper's figures: (file stem, (its two figure numbers), title, cases overlaid)
 PAPER_FIGURES = (
-    ("fig03-04", "Figs. 3-4", "Scenario 1", ("paper", "paper-h1ms")),
-    ("fig05-06", "Figs. 5-6", "Scenario 1 vs disturbances x 2", ("paper", "paper-dist2")),
-    ("fig07-08", "Figs. 7-8", "a = 0.6, b = 0.8 vs a = 1.2, b = 1.6", ("paper", "paper-ab")),
-    ("fig09-10", "Figs. 9-10", "weights k^i, k^j", ("paper-k0", "paper-k3-2", "paper-k6-3", "paper-k6-4")),
+    ("fig03-04", (3, 4), "Scenario 1", ("paper", "paper-h1ms")),
+    ("fig05-06", (5, 6), "Scenario 1 vs disturbances \u00d7 2", ("paper", "paper-dist2")),
+    ("fig07-08", (7, 8), "a = 0.6, b = 0.8 vs a = 1.2, b = 1.6", ("paper", "paper-ab")),
+    ("fig09-10", (9, 10), "weights $k^i$, $k^j$", ("paper-k0", "paper-k3-2", "paper-k6-3", "paper-k6-4")),
 )
+
+#: what a case is, for legends (the scenario's file name says it only to who knows the files)
+CASE_LABELS = {
+    "paper": "Scenario 1 (h = 10 ms)", "paper-h1ms": "Scenario 1, h = 1 ms",
+    "paper-dist2": "disturbances \u00d7 2", "paper-ab": "a = 1.2, b = 1.6",
+    "paper-k0": "$k^i$ = $k^j$ = 0 (no coordination)", "paper-k3-2": "$k^i$ = 3, $k^j$ = 2",
+    "paper-k6-3": "$k^i$ = 6, $k^j$ = 3", "paper-k6-4": "$k^i$ = 6, $k^j$ = 4 (Scenario 1)",
+}
+#: the same cases overlaid in one paper figure: the legend names what differs between them
+FIGURE_LABELS = {
+    "fig03-04": {"paper": "h = 10 ms", "paper-h1ms": "h = 1 ms"},
+    "fig05-06": {"paper": "disturbances \u00d7 1 (Scenario 1)", "paper-dist2": "disturbances \u00d7 2"},
+    "fig07-08": {"paper": "a = 0.6, b = 0.8 (Scenario 1)", "paper-ab": "a = 1.2, b = 1.6"},
+    "fig09-10": {k: v for k, v in CASE_LABELS.items() if k.startswith("paper-k")},
+}
+
+
+def case_label(key: str) -> str:
+    """A legend label for a case key, with or without the torque limit ("no limit: ...")."""
+    if key.startswith("paper-nolimit"):
+        return "no limit: " + CASE_LABELS[key.replace("paper-nolimit", "paper", 1)]
+    return ("|u| \u2264 1 N m: " + CASE_LABELS[key]) if key in CASE_LABELS else key

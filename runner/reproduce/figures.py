@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_fmu.plots import new_figure
-from .measures import swarm_floor, swarm_settling
+from .measures import band, swarm_floor, swarm_settling
 
 PAPER_CLAIMS = ((38.0, "paper: Scenario 1, 38 s"), (50.0, "paper: a, b doubled, 50 s"),
                 (55.0, "paper: no coordination, 55 s"))
@@ -28,8 +28,9 @@ def _claims(ax, which=(0, 2)):
         ax.text(1.0, y, " " + text, transform=ax.get_yaxis_transform(), fontsize=7, va="center", color="0.3")
 
 
-def _settle_line(ax, xs, rows, tol, label, style):
-    """Plot settling vs x; a run that has not settled as an open marker at its t_end."""
+def _settle_line(ax, xs, rows, tol, label, style, results=None):
+    """Plot settling vs x; a run that has not settled as an open marker at its t_end. With
+    `results`, a point that has an ensemble (cases.BAND_KEYS) gets its band as a bar."""
     ys = [swarm_settling(r, tol) for r in rows]
     ok = [(x, y) for x, y in zip(xs, ys) if y is not None]
     bad = [(x, r["t_end"]) for x, y, r in zip(xs, ys, rows) if y is None]
@@ -37,6 +38,20 @@ def _settle_line(ax, xs, rows, tol, label, style):
     if bad:
         ax.plot([b[0] for b in bad], [b[1] for b in bad], ls="none", marker=style[-1] if style[-1] in "os^vD" else "o",
                 mfc="none", color=line.get_color(), ms=9)
+    if results is not None:
+        for x, r in zip(xs, rows):
+            key = r.get("same_run_as") or r.get("key")
+            members = [k for k in (r.get("key"), key) if k in results and
+                       any(v.get("group") == "band" and v["meta"].get("base") == k for v in results.values())]
+            if not members:
+                continue
+            _, vals, _ = band(results, members[0], tol)
+            done = [v for v in vals if v is not None]
+            if done:
+                ax.errorbar([x], [(min(done) + max(done)) / 2], yerr=[[(max(done) - min(done)) / 2]], fmt="none",
+                            ecolor=line.get_color(), elinewidth=1.2, capsize=4, gid=f"{label}|band|{x}")
+            if len(done) < len(vals):
+                ax.plot([x], [r["t_end"]], ls="none", marker="x", color=line.get_color(), ms=7)
     return ys
 
 
@@ -51,7 +66,7 @@ def fig_sweep_umax(results, tol=0.01) -> "Figure":
         finite = [v for v in vals if v is not None]
         none_x = max(finite) * 3 if finite else 1.0
         xs = [v if v is not None else none_x for v in vals]
-        _settle_line(ax, xs, rows, tol, f"{label}, settling to {tol:g} deg", style)
+        _settle_line(ax, xs, rows, tol, f"{label}, settling to {tol:g} deg", style, results)
         share = [np.mean([m["saturated_share"] for m in r["satellites"].values()]) * 100 for r in rows]
         ax2.plot(xs, share, style, label=label)
     ax.set_xscale("log")
@@ -61,7 +76,8 @@ def fig_sweep_umax(results, tol=0.01) -> "Figure":
             va="bottom", color="tab:red")
     _claims(ax)
     ax.set_ylabel("settling time (s)")
-    ax.set_title(f"h = 0.01 s; coordinated: 300 s runs, no coordination: 100 s runs; open marker: not settled", fontsize=9)
+    ax.set_title("h = 0.01 s; coordinated: 300 s runs, no coordination: 100 s runs; open marker: not settled\n"
+                 f"bars: min-max over the ensemble ({ENSEMBLE_TEXT})", fontsize=8)
     ax.legend(fontsize=8, loc="upper right")
     ax2.set_ylabel("steps with |u_cmd,k| > u_max (%)")
     ax2.set_xlabel("torque limit u_max (N m per axis); rightmost point: no limit")
@@ -69,7 +85,7 @@ def fig_sweep_umax(results, tol=0.01) -> "Figure":
     ax2.set_xticks(ticks + [max(ticks) * 3], [f"{t:g}" for t in ticks] + ["none"])
     ax2.grid(True, lw=0.3, alpha=0.5)
     ax.grid(True, lw=0.3, alpha=0.5)
-    fig.suptitle("Torque-limit sweep: the paper's |u_k| <= 1 N m is the cause of the non-settling")
+    fig.suptitle("Torque-limit sweep: the paper's |u_k| \u2264 1 N m is the cause of the non-settling")
     return fig
 
 
@@ -98,10 +114,10 @@ def fig_sweep_h(results, tol=0.01) -> "Figure":
               va="bottom")
     ax_f.set_xlabel("control period h (s)")
     ax_f.set_ylabel("final error floor (deg), no torque limit")
-    ax_f.set_title("|u| <= 1 N m: never settles within 100 s, so it has no floor", fontsize=9)
+    ax_f.set_title("|u| \u2264 1 N m: never settles within 100 s, so it has no floor", fontsize=9)
     ax_f.legend(fontsize=7)
     ax_f.grid(True, which="both", lw=0.3, alpha=0.5)
-    for base, style, label in (("paper", "-o", "|u| <= 1 N m"), ("paper-nolimit", "--s", "no limit")):
+    for base, style, label in (("paper", "-o", "|u| \u2264 1 N m"), ("paper-nolimit", "--s", "no limit")):
         _settle_line(ax_s, [r["param"] for r in _group(results, "h", base)], _group(results, "h", base),
                      tol, label, style)
     ax_s.set_xscale("log")
@@ -112,27 +128,44 @@ def fig_sweep_h(results, tol=0.01) -> "Figure":
     ax_s.legend(fontsize=7, loc="center left")
     ax_s.grid(True, which="both", lw=0.3, alpha=0.5)
     ax_s.set_title("100 s runs; open marker at 100 s: not settled", fontsize=9)
-    fig.suptitle("Step-size sweep: the floor is the sgn chattering (shrinks with h); |u| <= 1 settles at no h")
+    fig.suptitle("Step-size sweep: the floor is the sgn chattering (shrinks with h); |u| \u2264 1 N m settles at no h in 100 s")
     return fig
 
 
+ENSEMBLE_TEXT = "h = 0.02 s, 2 substeps, four 1e-12 changes of an initial state"
+KI_ZERO_X = 0.004       #: where k^i = 0 (no links) sits on the log axis of the k^i sweep
+
+
 def fig_sweep_ki(results, tol=0.01) -> "Figure":
-    """Settling time against the coordination weight k^i (k^j = 2/3 k^i), with and without the limit."""
-    fig = new_figure(9, 5)
+    """Settling time against the coordination weight k^i (k^j = 2/3 k^i), with and without the
+    limit; bars: the band over the ensemble of truncation-level changes (cases.ENSEMBLE)."""
+    fig = new_figure(10, 5.5)
     ax = fig.subplots()
-    for base, style, label in (("paper", "-o", "|u| <= 1 N m (300 s runs)"), ("paper-nolimit", "--s", "no limit (100 s runs)")):
+    for base, style, label in (("paper", "-o", "|u| \u2264 1 N m (300 s runs)"),
+                               ("paper-nolimit", "--s", "no limit (100 s runs)")):
         rows = _group(results, "ki", base)
-        _settle_line(ax, [r["param"] for r in rows], rows, tol, label, style)
-    ax.set_xscale("symlog", linthresh=0.3)
+        xs = [r["param"] or KI_ZERO_X for r in rows]
+        ys = _settle_line(ax, xs, rows, tol, label, style, results)
+        for x, y in zip(xs, ys):
+            if y is not None:
+                ax.annotate(f"{y:.1f}", (x, y), textcoords="offset points", xytext=(5, 4), fontsize=7)
+    ax.set_xscale("log")
     ticks = sorted({r["param"] for r in results.values() if r["group"] == "ki"})
-    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-    ax.set_xlabel("k^i on every link (k^j = 2/3 k^i when the link is up; 0 = no coordination, no links)")
-    ax.set_ylabel(f"settling time to {tol:g} deg (s)")
+    ax.set_xticks([t or KI_ZERO_X for t in ticks], ["0\n(no links)" if t == 0 else f"{t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlim(KI_ZERO_X / 1.6, max(ticks) * 1.6)
+    ax.set_xlabel("$k^i$ on every link ($k^j$ = 2/3 $k^i$ while the link is up; 0 = no coordination: no links)")
+    ax.set_ylabel(f"swarm settling time to {tol:g} deg (s)")
     ax.set_ylim(0, 320)
     _claims(ax)
     ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(fontsize=8)
-    fig.suptitle("Coordination weight: it speeds convergence up without the limit, slows it down with it")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(f"bars: min-max over the ensemble ({ENSEMBLE_TEXT}); open marker at t_end: not settled", fontsize=8)
+    lim = [(swarm_settling(r, tol), r["param"]) for r in _group(results, "ki", "paper")]
+    done = [(y, k) for y, k in lim if y is not None]
+    best = f"$k^i$ = {min(done)[1]:g}: {min(done)[0]:.1f} s; " if done else ""
+    fig.suptitle(f"Coordination weight $k^i$: with the 1 N m limit weak coordination is fastest "
+                 f"({best}the paper says 38 s), strong coordination slow")
     return fig
 
 
@@ -141,7 +174,7 @@ def fig_sweep_d0(results, tol=0.01) -> "Figure":
     fig = new_figure(11, 4.8)
     ax_s, ax_f = fig.subplots(1, 2)
     spec = (("paper-nolimit", "-o", "coordinated, no limit"), ("paper-nolimit-k0", "--s", "no coordination, no limit"),
-            ("paper", "-^", "coordinated, |u| <= 1 (300 s)"), ("paper-k0", "--v", "no coordination, |u| <= 1 (300 s)"))
+            ("paper", "-^", "coordinated, |u| \u2264 1 N m (300 s)"), ("paper-k0", "--v", "no coordination, |u| \u2264 1 N m (300 s)"))
     for base, style, label in spec:
         rows = _group(results, "d0", base)
         xs = [r["param"] for r in rows]
@@ -166,12 +199,15 @@ def fig_sweep_d0(results, tol=0.01) -> "Figure":
 
 def fig_tolerance(results, keys, tolerances) -> "Figure":
     """Settling time against the tolerance for the given cases (the tolerance choice)."""
-    fig = new_figure(9, 5.5)
+    from swarm_fmu.plots import style
+    from .cases import case_label
+    fig = new_figure(10, 6)
     ax = fig.subplots()
-    for key in keys:
+    for n, key in enumerate(keys):
         r = results[key]
         ys = [swarm_settling(r, t) for t in tolerances]
-        ax.plot(tolerances, [np.nan if y is None else y for y in ys], "-o", ms=4, label=key, gid=key)
+        ax.plot(tolerances, [np.nan if y is None else y for y in ys], marker="o", ms=4, label=case_label(key), gid=key,
+                **style(n))
     ax.set_xscale("log")
     ax.invert_xaxis()
     ax.set_yscale("log")
@@ -181,6 +217,6 @@ def fig_tolerance(results, keys, tolerances) -> "Figure":
     ax.set_ylabel("settling time, whole swarm (s)")
     ax.grid(True, which="both", lw=0.3, alpha=0.5)
     ax.legend(fontsize=7, ncols=2)
-    ax.set_title("a missing point: not settled within the 100 s run at that tolerance", fontsize=9)
+    ax.set_title("a missing point: not settled within the 100 s run at that tolerance (held for 1 s before the end)", fontsize=9)
     fig.suptitle("Tolerance choice: no tolerance turns the measured times into the paper's")
     return fig

@@ -72,7 +72,8 @@ def _fake_summary(t, theta):
     """What SummarySink keeps, for two satellites at a fixed attitude (theta_ij = 0)."""
     n = len(t)
     return SimpleNamespace(steps=n, t=t, theta=theta, sigma=np.zeros((n, 2, 3)), names=["a", "b"],
-                           pairs=["a-b"], tolerances=(1.0,), peak=[0.0, 0.0], saturated=[0, 0])
+                           pairs=["a-b"], tolerances=(1.0,), peak=[0.0, 0.0], peak_applied=[0.0, 0.0],
+                           saturated=[0, 0])
 
 
 def test_every_caller_applies_the_hold():

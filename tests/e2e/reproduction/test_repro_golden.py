@@ -14,9 +14,13 @@ Tolerances, and why they are tight enough:
 - The saturated coordinated cases are not here on purpose: they are chaotic in h and d0
   (docs/reproduction.md), a golden number for them would pin noise.
 """
+from pathlib import Path
+
 import pytest
 
-from swarm_fmu_runner.reproduce.measures import swarm_floor, worst
+from swarm_fmu_runner.reproduce.measures import swarm_floor, swarm_settling, worst
+
+SCEN = Path(__file__).resolve().parents[3] / "scenarios"
 
 TOLS = ("1.0", "0.1", "0.01")
 
@@ -80,3 +84,28 @@ def test_literal_scenario_1_does_not_settle_in_100_s(run_result):
     r = run_result("paper")
     assert all(m["settling"]["1.0"] is None for m in r["satellites"].values())
     assert min(m["saturated_share"] for m in r["satellites"].values()) > 0.95
+
+
+def _weak_coordination(ki):
+    return ("simulation.t_end=300.0", f"network.link_defaults.k_i={ki!r}",
+            f"network.definitions.k212={2 * ki / 3:.6g}*(mod(t, 7) <= 6)")
+
+
+def test_weak_coordination_under_the_limit_is_the_papers_38_s(run_result):
+    # k^i = 0.1 on every link (k^j = 2/3 k^i) under |u| <= 1 N m: 38.47 s to 0.01 deg, robust
+    # (38.47-38.52 s over h = 0.02, 2 substeps, 1e-12 changes of initial states), faster than no
+    # coordination (83.25 s) and than the paper's k^i = 6 (about 199 s, not robust).
+    r = run_result("paper", *_weak_coordination(0.1))
+    assert r["status"] == "ok"
+    assert swarm_settling(r, 0.01) == pytest.approx(38.47, abs=0.1)
+    assert swarm_settling(r, 1.0) == pytest.approx(37.33, abs=0.1)
+    assert swarm_settling(r, 0.01) < swarm_settling(run_result("paper-k0"), 0.01) / 2
+
+
+def test_the_hold_rule_refuses_an_entry_at_the_end_of_the_run(run_result):
+    # d0 x 4 without coordination: the floor (9e-3 deg) sits just under 0.01 deg, and the last
+    # excursion above it is at 99.88 s of 100 s. Without the hold that read "settled at 99.88 s".
+    from swarm_fmu_runner.reproduce.cases import d0_overrides
+    r = run_result("paper-nolimit-k0", *d0_overrides(SCEN, "paper-nolimit-k0.yaml", 4))
+    assert swarm_settling(r, 0.1) == pytest.approx(18.47, abs=SETTLE_TOL)
+    assert swarm_settling(r, 0.01) is None

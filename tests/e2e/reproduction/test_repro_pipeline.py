@@ -1,5 +1,5 @@
-"""`make reproduce` without its 4 minutes: the job list, and every sweep figure and table drawn from
-results shaped like the real ones (one tiny run standing in for all 73 jobs)."""
+"""`make reproduce` without its 5 minutes: the job list, and every sweep figure and table drawn from
+results shaped like the real ones (one tiny run standing in for every job)."""
 import copy
 
 import pytest
@@ -20,7 +20,11 @@ def test_job_list_is_complete_and_unique():
     assert cases == set(rc.CASES) | {c.replace("paper", "paper-nolimit", 1) for c in rc.CASES}
     for stem, _, _, names in rc.PAPER_FIGURES:
         assert set(names) <= cases
-    assert {j.group for j in jobs} == {"case", "umax", "h", "d0", "ki", "dist2-d0", "engine"}
+    assert {j.group for j in jobs} == {"case", "umax", "h", "d0", "ki", "dist2-d0", "engine", "band"}
+    assert {0.01, 0.03, 0.1} <= {j.param for j in jobs if j.group == "ki"}     # the weak-coordination end
+    bands = [j for j in jobs if j.group == "band"]
+    assert len(bands) == len(rc.BAND_KEYS) * len(rc.ENSEMBLE)
+    assert {j.meta["base"] for j in bands} == set(rc.BAND_KEYS)
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +44,9 @@ def test_identical_runs_are_run_once_and_only_those(deduped):
 
 def test_budget_of_the_job_list(deduped):
     # ~1.5-2 s of one core per 1e4 steps on the direct engine: keep `make reproduce` well under
-    # 10 min on 2 cores even when the machine is shared.
-    assert sum(j.cost() for j in deduped[0]) < 1.5e6
+    # 10 min on 2 cores even when the machine is shared (3.7e6 with the ensembles: 276 s of runs
+    # measured on 2 shared cores).
+    assert sum(j.cost() for j in deduped[0]) < 4.5e6
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +73,7 @@ def test_sweep_figures_and_tables(fake_results, tmp_path):
                  demand_table(load_scenario(SCEN / "paper.yaml")), 1.0)
     text = md.read_text()
     assert "## Torque-limit sweep" in text and "| sat4 |" in text and "identical measures" in text
+    assert "## How robust each settling time is" in text and "for at least 1 s before the end" in text
 
 
 def test_manifold_demand_exceeds_what_one_newton_metre_can_give():

@@ -175,7 +175,7 @@ def test_legends_name_the_case_and_twelve_links_are_distinguishable(tiny_mcap):
 
 def test_runs_of_one_scenario_are_labelled_by_what_differs(tiny_mcap, tmp_path):
     from swarm_fmu_runner.assemble import run_case
-    from tests.e2e.reproduction.conftest import SCEN
+    SCEN = Path(__file__).resolve().parents[3] / "scenarios"
     other = tmp_path / "h005.mcap"
     run_case(SCEN / "paper.yaml", ["simulation.t_end=2", "simulation.h=0.005"], out=other, engine="direct")
     labels = [r.label for r in plots.load_runs([tiny_mcap[0], other])]
