@@ -43,7 +43,8 @@ class SummarySink:
         self.t = sim.times()
         self.theta = np.full((n, len(self.names)), np.nan)
         self.sigma = np.full((n, len(self.names), 3), np.nan)   # theta_ij computed at the end
-        self.peak = [0.0] * len(self.names)
+        self.peak = [0.0] * len(self.names)          # commanded torque, before the limit
+        self.peak_applied = [0.0] * len(self.names)  # what the dynamics gets (limit, actuator faults)
         self.saturated = [0] * len(self.names)
         self.steps = 0
 
@@ -55,6 +56,10 @@ class SummarySink:
             m = max(abs(u[0]), abs(u[1]), abs(u[2]))
             if m > self.peak[i]:
                 self.peak[i] = m
+            ua = o[TORQUE]
+            ma = max(abs(ua[0]), abs(ua[1]), abs(ua[2]))
+            if ma > self.peak_applied[i]:
+                self.peak_applied[i] = ma
             um = self.u_max[i]
             if um is not None and m > um:
                 self.saturated[i] += 1
@@ -70,10 +75,12 @@ class SummarySink:
             err = self.theta[:n, i]
             rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
                          "final_deg": float(err[-1]), "peak_torque": self.peak[i],
+                         "peak_applied_torque": self.peak_applied[i],
                          "saturated_share": self.saturated[i] / max(n, 1)})
         theta_ij = pair_angles_deg_array(self.sigma[:n])
         for j, name in enumerate(self.pairs):
             err = theta_ij[:, j]
             rows.append({"name": name, "settling": [settling_time(t, err, tol) for tol in self.tolerances],
-                         "final_deg": float(err[-1]), "peak_torque": math.nan, "saturated_share": math.nan})
+                         "final_deg": float(err[-1]), "peak_torque": math.nan,
+                         "peak_applied_torque": math.nan, "saturated_share": math.nan})
         return rows

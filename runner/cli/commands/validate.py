@@ -13,6 +13,10 @@ def run(args) -> int:
     from fmpy.validation import validate_fmu
     from swarm_fmu_fmus.build import default_dir
     folder = Path(args.dir) if args.dir else default_dir()
+    if not folder.is_dir() and folder.suffix.lower() in (".yaml", ".yml"):
+        print(f"swarm-fmu validate: {folder} is a scenario, not an FMU: check a scenario with "
+              f"`swarm-run --check {folder}` (validate checks .fmu files)", file=sys.stderr)
+        return 2
     fmus = sorted(folder.glob("*.fmu")) if folder.is_dir() else [folder]
     if not fmus or not all(p.exists() for p in fmus):
         print(f"swarm-fmu validate: no .fmu files in {folder} (run `swarm-fmu build` first)", file=sys.stderr)
@@ -23,6 +27,8 @@ def run(args) -> int:
             problems = validate_fmu(str(p))
         except Exception as e:         # not a zip, no modelDescription.xml, ...
             problems = [f"cannot read {p.name} as an FMU: {e}"]
+            if p.suffix.lower() != ".fmu":
+                problems.append("validate checks .fmu files; for a scenario: swarm-run --check FILE")
         print(f"{p}: {'no problems found' if not problems else f'{len(problems)} problem(s)'}")
         for prob in problems:
             print(f"  {prob}")
