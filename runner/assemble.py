@@ -171,7 +171,8 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     from swarm_fmu.mcaplog.writer import McapRecorder
     return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
                         links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
-                        metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario))
+                        metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
+                        components=getattr(plant, "extra_topics", ()))
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
@@ -199,7 +200,8 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     except BaseException:
         plant.close()
         raise
-    sinks = ([McapSink(rec, scenario.simulation.log_every, scenario.simulation.n_steps)] if rec else [])
+    sinks = ([McapSink(rec, scenario.simulation.log_every, scenario.simulation.n_steps,
+                       extras=bool(getattr(plant, "extra_topics", ())))] if rec else [])
     sinks += [summary] + ([stop] if stop is not None else [])     # stop last: step k is logged
     status, message, interrupt = "ok", "", None
     try:

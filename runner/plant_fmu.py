@@ -186,6 +186,19 @@ class FmuPlant:
             self._coord_idx.append([slot[(k.start_element, k.start_connector)] for k in
                                     sorted(coord, key=lambda k: _COORD_ORDER.index(k.end_connector))])
         self.schedule = phases              #: (phase A ops, phase B ops), for tests and docs
+        # extra components' outputs, for the log: /sat/<sat>/<component> (or /component/<name>)
+        self.extra_topics, self._extra_idx = [], []
+        for c, inst in by_name.values():
+            if c.role is not None:
+                continue
+            fields = {}
+            for o in _natural(wanted[c.name]):
+                if (c.name, o) in slot:
+                    fields.setdefault(o.partition("[")[0], []).append(slot[(c.name, o)])
+            topic = (f"/sat/{c.satellite}/{c.name[len(c.satellite) + 1:]}" if c.satellite
+                     else f"/component/{c.name}")
+            self.extra_topics.append((topic, tuple((b, len(ix)) for b, ix in fields.items())))
+            self._extra_idx += [i for ix in fields.values() for i in ix]
 
     def _op(self, op):
         kind, element, names, idx = op
@@ -231,6 +244,11 @@ class FmuPlant:
         for op in self._phase_b:
             op()
         self.out = [[v[i] for i in idx] for idx in self._out_idx]
+
+    def extras(self) -> list[float]:
+        """The extra components' outputs at this step, in extra_topics order (for the log)."""
+        v = self._vals
+        return [v[i] for i in self._extra_idx]
 
     def advance(self, t, h):
         for step in self.steps:

@@ -11,8 +11,9 @@ from .plant import OMEGA, OMEGA_BR, SIGMA, SIGMA_BR, THETA, TORQUE, TORQUE_CMD
 class McapSink:
     """Writes one MCAP step every `log_every` steps (and always at the last step)."""
 
-    def __init__(self, recorder, log_every: int, n_steps: int):
+    def __init__(self, recorder, log_every: int, n_steps: int, extras: bool = False):
         self.rec, self.every, self.last = recorder, log_every, n_steps
+        self.extras = extras           #: the plant has extra components (plant.extras())
 
     def __call__(self, k, t, plant, network, s):
         if k % self.every and k != self.last:
@@ -26,7 +27,8 @@ class McapSink:
         links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist(),
                          lost.tolist(), held.tolist()))
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]),
-                            pair_angles_deg([x[SIGMA] for x in plant.x]), links)
+                            pair_angles_deg([x[SIGMA] for x in plant.x]), links,
+                            plant.extras() if self.extras else ())
 
 
 class SummarySink:

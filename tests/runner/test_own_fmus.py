@@ -80,3 +80,26 @@ def test_the_direct_engine_refuses_own_fmus(own_fmu, tmp_path, capsys):
                      "--set", f"fmus={{dynamics: {{fmu: {own_fmu}, map: {MAP}}}}}")
     assert code == 2 and "direct engine" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.fixture(scope="module")
+def native_fmu(tmp_path_factory):
+    """NativeSatelliteDynamics.fmu compiled from its C sources with the system cc (tests/runner/data)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("build_native", HERE / "data" / "native_dynamics" / "build_native.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if mod.compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    return mod.build_native_fmu(tmp_path_factory.mktemp("native"))
+
+
+def test_a_native_c_dynamics_fmu_fills_the_role_with_the_same_result(native_fmu, builtin, fmu_dir, tmp_path):
+    out = tmp_path / "native.mcap"
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT, "--set", f"fmus.dynamics={native_fmu}") == 0
+    own = states(out)
+    assert own.keys() == builtin.keys()
+    for k in own:
+        assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k
+    from swarm_fmu.mcaplog.reader import read_metadata
+    assert "NativeSatelliteDynamics" in str(read_metadata(out)["swarm_fmu"]["fmus"])

@@ -37,6 +37,15 @@ class _Null:
 _NULL = _Null()
 
 
+def _vec3(name: str) -> dict:
+    return {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3,
+            "description": name}
+
+
+def _numf(name: str) -> dict:
+    return {"type": ["number", "null"], "description": name}
+
+
 def _jstr(text: str) -> str:
     """A JSON string literal, escaped for use inside a %-template."""
     return json.dumps(text).replace("%", "%%")
@@ -123,8 +132,11 @@ class McapRecorder:
     """
 
     def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
-                 tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20):
+                 tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20, components=()):
         sats, lks = _check_names(satellites, links)
+        #: extra components' outputs: ((topic, ((field, size), ...)), ...), written by write_step(extras=)
+        self._components = tuple((str(t), tuple((str(b), int(n)) for b, n in fields)) for t, fields in components)
+        self._n_extra = sum(n for _, fields in self._components for _, n in fields)
         meta = _check_metadata(metadata)
         atts = _check_attachments(attachments)
         self._path = Path(path)
@@ -187,6 +199,13 @@ class McapRecorder:
             parts.append(_tf_template(name, pos))
         cids.append(tf_cid)
         parts.append(_tf_template("reference", (0.0, 0.0, 0.0)))
+        for topic, fields in self._components:   # extra components (e.g. /sat/sat1/wheels)
+            props = {b: (_vec3 if n == 3 else _numf)(b) for b, n in fields}
+            sid = w.register_schema(f"swarm_fmu.Component{topic.replace('/', '.')}", enc,
+                                    S.encode({"title": topic, "type": "object", "properties": props}))
+            cids.append(w.register_channel(topic, msg, sid))
+            parts.append("{" + ",".join(_jstr(b) + ":" + ("[" + ",".join(["%r"] * n) + "]" if n > 1 else "%r")
+                                        for b, n in fields) + "}")
         # One template for the whole step; JSON text never holds a raw newline.
         self._template = "\n".join(parts)
         self._sigma_offsets = tuple(range(0, 22 * self._n + 1, 22))  # 22 floats per state
@@ -226,7 +245,7 @@ class McapRecorder:
         """Steps written so far."""
         return self._steps
 
-    def write_step(self, t_ns, states, reference, pairs, links):
+    def write_step(self, t_ns, states, reference, pairs, links, extras=()):
         """Log one time: state, reference, pairs, link and /tf messages, all at t_ns.
 
         :param t_ns: simulation time, integer nanoseconds, >= 0, non-decreasing.
@@ -281,8 +300,11 @@ class McapRecorder:
             tfa.append(nsec)
             tfa += mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2])
 
-        args = f + lk + tfa
-        total = sum(f) + sum(tfa) + sum(lk[0::6]) + sum(lk[1::6])
+        ex = list(map(float, extras))
+        if len(ex) != self._n_extra:
+            raise ValueError(f"write_step: expected {self._n_extra} component values, got {len(ex)}")
+        args = f + lk + tfa + ex
+        total = sum(f) + sum(tfa) + sum(lk[0::6]) + sum(lk[1::6]) + sum(ex)
         if total - total != 0.0:  # some value is nan/inf (or the sum overflowed): nulls
             args = [_NULL if type(x) is float and x - x != 0.0 else x for x in args]
         data = (self._template % tuple(args)).encode()
