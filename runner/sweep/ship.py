@@ -187,3 +187,11 @@ def drop_held(tokens=None, prefix=None) -> int:
         for t in keys:
             _HELD.pop(t).unlink(missing_ok=True)
     return len(keys)
+
+
+def forget() -> None:
+    """Drop what was shipped to this process and its FMU cache folder (benchmarks, tests)."""
+    with _LOCK:
+        _SHIPPED_FMUS.clear()
+        _SHIPPED_SCENARIOS.clear()
+        shutil.rmtree(worker_cache_root() / "fmus", ignore_errors=True)

@@ -1,6 +1,6 @@
 """A sweep on a real Dask cluster: `dask scheduler` and `dask worker` started as their own
-processes on 127.0.0.1, the worker in its own mount namespace with a private tmpfs over /tmp
-(where the client's work folder, output and FMUs live) and over the build cache, so that it
+processes on 127.0.0.1, the worker in its own mount namespace with a private tmpfs over the
+temporary folder (where the client's work folder, output and FMUs live) and over the build cache, so that it
 shares no file with the client (where root allows it; otherwise a separate root folder, cwd
 and temporary folder). The client is `swarm-run ... --scheduler ADDRESS` in a subprocess.
 
@@ -12,6 +12,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -26,6 +27,7 @@ from swarm_fmu.mcaplog.reader import read_metadata
 ROOT = Path(__file__).resolve().parents[3]
 MC = ROOT / "scenarios" / "montecarlo.yaml"
 DASK = Path(sys.executable).with_name("dask")
+TMP = tempfile.gettempdir()          #: the tests' folders live here; the worker gets its own
 ENV = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "5s", "PYTHONUNBUFFERED": "1"}
 pytestmark = pytest.mark.slow
 
@@ -34,7 +36,7 @@ def _can_isolate() -> bool:
     if os.geteuid() != 0 or not shutil.which("unshare"):
         return False
     try:
-        return subprocess.run(["unshare", "-m", "sh", "-c", "mount -t tmpfs swarm-probe /tmp"],
+        return subprocess.run(["unshare", "-m", "sh", "-c", f"mount -t tmpfs swarm-probe {TMP}"],
                               capture_output=True, timeout=10).returncode == 0
     except (OSError, subprocess.TimeoutExpired):
         return False
@@ -114,10 +116,11 @@ class Cluster:
         if ISOLATED:
             cache = Path.home() / ".cache" / "swarm-fmu"
             hide = f"mount -t tmpfs swarm-worker-cache {cache} && " if cache.is_dir() else ""
-            script = (f"mount -t tmpfs swarm-worker-tmp /tmp && {hide}mkdir -p /tmp/{name} && cd /tmp/{name}"
+            own = f"{TMP}/{name}"
+            script = (f"mount -t tmpfs swarm-worker-tmp {TMP} && {hide}mkdir -p {own} && cd {own}"
                       ' && exec "$0" "$@"')
-            cmd = ["unshare", "-m", "sh", "-c", script, *dask_worker, "--local-directory", f"/tmp/{name}/dask"]
-            env = {**ENV, "TMPDIR": f"/tmp/{name}", "SWARM_FMU_CACHE": f"/tmp/{name}/cache"}
+            cmd = ["unshare", "-m", "sh", "-c", script, *dask_worker, "--local-directory", f"{own}/dask"]
+            env = {**ENV, "TMPDIR": own, "SWARM_FMU_CACHE": f"{own}/cache"}
             cwd = "/"
         else:                         # a root folder, cwd and temporary folder of its own
             root = self.base / f"worker-{name}"
@@ -194,7 +197,7 @@ def check_sweep(out: Path, runs: int):
     assert sorted(x.name for x in out.glob("run-*.mcap")) == sorted(df["mcap"])
     for _, r in df.iterrows():
         assert strictly_valid(out / r["mcap"]) > 0
-        assert read_metadata(out / r["mcap"])["swarm_fmu"]["sweep_index"] == str(r["index"])
+        assert read_metadata(out / r["mcap"])["swarm_fmu"]["sweep_index"] == int(r["index"])
     assert not list(out.glob(".*"))                               # no part file left
     return df
 
@@ -263,7 +266,7 @@ def test_a_worker_killed_mid_sweep(cluster, work):
 
 
 def test_a_url_the_client_cannot_see_is_lost_not_ok(cluster, work, tmp_path):
-    """file:// output that only the worker's private /tmp holds: rows lost, exit 1."""
+    """file:// output that only the worker's private temporary folder holds: rows lost, exit 1."""
     if cluster.worker is None:
         cluster.start_worker()
     cluster.wait_workers(1)
