@@ -24,6 +24,7 @@ BUILTIN = re.compile(r"[A-Z][A-Za-z0-9]*")          #: a built-in FMU's model na
 IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
 ENDPOINT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\.([A-Za-z_][A-Za-z0-9_.]*)")
 MAX_COMPONENTS, MAX_CONNECTIONS = 16, 256
+FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,8 @@ def _params(ck: Checker, f: Field | None) -> tuple[dict, dict]:
     for k in f.value:
         g = f.child(k)
         v = g.value
+        if isinstance(v, str) and FLOAT.fullmatch(v.strip()):     # YAML 1.1 reads 1e6 as a string
+            v = float(v)
         if isinstance(v, bool) or (isinstance(v, (int, float)) and v == v and abs(v) != float("inf")) or isinstance(v, str):
             out[str(k)], pos[str(k)] = v, (g.pos, g.path)
         else:

@@ -189,4 +189,23 @@ def check_wiring(wiring: SystemWiring, model_descriptions: dict) -> list[Problem
                             problems.append(_problem(comp, f"{n!r} of component {comp.name} is"
                                                            f" {vars_[n].causality}, the connection needs {want}"))
     del names
+    for comp in wiring.components:                # the user's own parameters: of the FMU's type
+        md = model_descriptions.get(comp.name)
+        if md is None or comp.entry is None:
+            continue
+        vars_ = {v.name: v for v in md.modelVariables}
+        for name, value in comp.entry.parameters.items():
+            v = vars_.get(name)
+            if v is None:
+                if comp.role is None:
+                    problems.append(_problem(comp, f"the FMU {md.modelName!r} has no variable {name!r}",
+                                             f"parameters.{name}"))
+                continue
+            ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+                  "Integer": isinstance(value, int) and not isinstance(value, bool),
+                  "Enumeration": isinstance(value, int) and not isinstance(value, bool),
+                  "Boolean": isinstance(value, bool), "String": isinstance(value, str)}.get(v.type, True)
+            if not ok:
+                problems.append(_problem(comp, f"{name!r} of {md.modelName!r} is {v.type}; got {value!r}",
+                                         f"parameters.{name}", expected=f"a {v.type} value"))
     return list(dict.fromkeys(problems))
