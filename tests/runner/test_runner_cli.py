@@ -25,7 +25,8 @@ def test_run_writes_the_log_and_prints_the_summary(paper, fmu_dir, tmp_path, cap
     assert len(st) == 11 and st.index[-1] == pytest.approx(1.0)            # log_every 10 at h = 0.01
     assert st["theta_err_deg"].iloc[0] == pytest.approx(143.95, abs=0.05)    # 216 deg the long way -> 144
     meta = read_metadata(out)["swarm_fmu"]
-    assert meta["engine"] == "fmu" and meta["scenario"] == "paper" and meta["h"] == "0.01"
+    assert meta["engine"] == "fmu" and meta["scenario"] == "paper" and meta["h"] == 0.01
+    assert meta["t_end"] == 1.0 and meta["substeps"] == 1 and meta["overrides"] == ["simulation.t_end=1"]
     assert read_attachment(out, "scenario.yaml") == paper.read_bytes()
 
 

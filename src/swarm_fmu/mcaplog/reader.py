@@ -336,9 +336,40 @@ def read_mcap(path) -> dict[str, pd.DataFrame]:
     return {topic: _table(topic, items) for topic, items in log.messages.items()}
 
 
-def read_metadata(path) -> dict[str, dict[str, str]]:
-    """Metadata records by name, e.g. ``swarm_fmu`` (run description) and ``swarm_fmu_status``."""
-    return _load(path, messages=False).metadata
+#: the type of each metadata value swarm-fmu writes (MCAP stores every value as a string):
+#: record name -> key -> "float" | "int" | "json"; any other key is a string
+METADATA_TYPES = {
+    "swarm_fmu": {"h": "float", "t_end": "float", "seed": "int", "log_every": "int", "substeps": "int",
+                  "overrides": "json", "fmus": "json",
+                  "sweep_runs": "int", "sweep_master_seed": "int", "sweep_index": "int", "sweep_seed": "int",
+                  "sweep_grid": "json", "sweep_values": "json", "sweep_overrides": "json"},
+    "swarm_fmu_status": {"steps": "int", "t_last_ns": "int"},
+}
+_PARSE = {"float": float, "int": int, "json": json.loads}
+
+
+def _typed(name: str, record: dict) -> dict:
+    types = METADATA_TYPES.get(name, {})
+    out = {}
+    for key, text in record.items():
+        kind = types.get(key)
+        try:
+            out[key] = _PARSE[kind](text) if kind else text
+        except ValueError:             # written by something else: kept as written
+            out[key] = text
+    return out
+
+
+def read_metadata(path, raw: bool = False) -> dict[str, dict]:
+    """Metadata records by name: ``swarm_fmu`` (run description) and ``swarm_fmu_status``.
+
+    Values are typed (:data:`METADATA_TYPES`): ``h``, ``t_end`` float; ``seed``, ``log_every``,
+    ``substeps``, ``steps``, ``t_last_ns`` and the ``sweep_*`` counters and seeds int;
+    ``overrides``, ``fmus``, ``sweep_grid``, ``sweep_values``, ``sweep_overrides`` decoded from
+    JSON (list / dict); every other value, and one that does not parse, the string as written.
+    ``raw=True``: every value the string stored in the file."""
+    meta = _load(path, messages=False).metadata
+    return meta if raw else {name: _typed(name, rec) for name, rec in meta.items()}
 
 
 def read_attachment(path, name: str) -> bytes:

@@ -64,7 +64,7 @@ def test_exception_in_with_keeps_good_file(tmp_path, swarm, exc, status):
     assert list(dfs["/reference"].index) == [0.0, 0.01, 0.02]
     assert dfs["/sat/sat3/state"]["omega_BN_B[2]"].iloc[2] == swarm.step(2)[1][2][1][1]
     status_md = read_metadata(bad)["swarm_fmu_status"]
-    assert status_md["status"] == status and status_md["steps"] == "3"
+    assert status_md["status"] == status and status_md["steps"] == 3
     if status == "failed":
         assert status_md["message"] == "RuntimeError: solver diverged"
 
@@ -77,7 +77,7 @@ def test_explicit_interrupted_with_message(tmp_path, swarm):
     assert final == tmp_path / "out" / "case.interrupted.mcap"
     assert not path.exists()
     assert read_metadata(final)["swarm_fmu_status"] == {
-        "status": "interrupted", "steps": "1", "t_last_ns": "0", "message": "SIGTERM at t=0.0"}
+        "status": "interrupted", "steps": 1, "t_last_ns": 0, "message": "SIGTERM at t=0.0"}
 
 
 def test_close_rules(tmp_path, swarm):
@@ -96,7 +96,7 @@ def test_zero_steps_is_a_valid_file(tmp_path, swarm):
     path = McapRecorder(tmp_path / "empty.mcap", swarm.SATS, swarm.LINKS).close()
     dfs = read_mcap(path)
     assert "/tf" in dfs and all(len(df) == 0 for df in dfs.values())
-    assert read_metadata(path)["swarm_fmu_status"]["steps"] == "0"
+    assert read_metadata(path)["swarm_fmu_status"]["steps"] == 0
 
 
 CRASH = textwrap.dedent("""
@@ -126,7 +126,7 @@ def test_hard_crash_leaves_readable_part(tmp_path):
     assert list(dfs["/sat/sat2/state"]["theta_err_deg"]) == [k / 7 for k in range(n)]
     assert str(dfs["/sat/sat1/state"]["sigma_BN[2]"].iloc[-1]) == "-0.0"
     with pytest.warns(UserWarning):
-        assert read_metadata(tmp_path / part)["swarm_fmu"] == {"seed": "3"}
+        assert read_metadata(tmp_path / part)["swarm_fmu"] == {"seed": 3}
 
 
 def test_truncated_file_reads_complete_records(tmp_path, swarm):

@@ -72,16 +72,40 @@ def test_metadata_and_attachment(finished):
     assert metadata["swarm_fmu"] == META
     assert metadata["swarm_fmu_status"] == {"status": "ok", "steps": "40", "t_last_ns": str(39 * 10_000_000)}
     assert [(a.name, a.media_type, a.data) for a in attachments] == [("scenario.yaml", "application/yaml", SCENARIO)]
-    assert read_metadata(path) == metadata
+    assert read_metadata(path, raw=True) == metadata
+    assert read_metadata(path) == {
+        "swarm_fmu": {"version": "0.1.0", "scenario": "paper", "h": 0.01, "t_end": 30.0, "seed": 7, "engine": "fmpy"},
+        "swarm_fmu_status": {"status": "ok", "steps": 40, "t_last_ns": 39 * 10_000_000}}
     assert read_attachment(path, "scenario.yaml") == SCENARIO
     with pytest.raises(KeyError):
         read_attachment(path, "missing.yaml")
 
 
-def test_metadata_values_become_strings(tmp_path):
+def test_metadata_values_are_stored_as_strings_and_read_back_typed(tmp_path):
     path = tmp_path / "m.mcap"
     McapRecorder(path, ["a"], metadata={"h": 0.01, "seed": 7, "name": "x"}).close()
-    assert read_metadata(path)["swarm_fmu"] == {"h": "0.01", "seed": "7", "name": "x"}
+    assert read_metadata(path, raw=True)["swarm_fmu"] == {"h": "0.01", "seed": "7", "name": "x"}
+    assert read_metadata(path)["swarm_fmu"] == {"h": 0.01, "seed": 7, "name": "x"}
+
+
+def test_typed_metadata_of_every_kind_and_what_does_not_parse(tmp_path):
+    import json
+    path = tmp_path / "m.mcap"
+    meta = {"h": "0.001", "t_end": "60", "seed": "3", "log_every": "10", "substeps": "2",
+            "overrides": json.dumps(["simulation.h=0.001"]), "fmus": json.dumps({"M": {"guid": "g"}}),
+            "sweep_index": "12", "sweep_grid": json.dumps({"controller.a": 0.6}), "engine": "fmu",
+            "scenario": "17", "version": "0.1.0"}
+    McapRecorder(path, ["a"], metadata=meta).close()
+    got = read_metadata(path)
+    assert got["swarm_fmu"] == {"h": 0.001, "t_end": 60.0, "seed": 3, "log_every": 10, "substeps": 2,
+                                "overrides": ["simulation.h=0.001"], "fmus": {"M": {"guid": "g"}},
+                                "sweep_index": 12, "sweep_grid": {"controller.a": 0.6}, "engine": "fmu",
+                                "scenario": "17", "version": "0.1.0"}     # names stay strings
+    assert type(got["swarm_fmu"]["t_end"]) is float and type(got["swarm_fmu"]["seed"]) is int
+    assert got["swarm_fmu_status"] == {"status": "ok", "steps": 0}
+    odd = tmp_path / "odd.mcap"
+    McapRecorder(odd, ["a"], metadata={"h": "fast", "overrides": "[unclosed"}).close()
+    assert read_metadata(odd)["swarm_fmu"] == {"h": "fast", "overrides": "[unclosed"}   # kept as written
 
 
 def test_messages_match_their_json_schemas(finished):

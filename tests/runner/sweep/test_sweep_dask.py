@@ -41,7 +41,7 @@ def test_two_dask_workers_match_serial(sweep_file, fmu_dir, tmp_path, swarm_run,
     for k in range(4):
         name = f"run-{k:04d}.mcap"
         meta = read_metadata(dask / name)["swarm_fmu"]
-        assert meta["sweep_index"] == str(k) and meta["sweep_seed"] == str(a["seed"][k])
+        assert meta["sweep_index"] == k and meta["sweep_seed"] == a["seed"][k]
         fa, fb = read_mcap(serial / name), read_mcap(dask / name)
         pd.testing.assert_frame_equal(fa["/sat/sat3/state"], fb["/sat/sat3/state"], check_exact=True)
     try:
