@@ -192,6 +192,13 @@ def main(argv=None) -> int:
     if args.check:
         print_check(scenario, exits.run_output(scenario, args.output))
         return EXIT_OK
+    if args.engine == "fmu" and args.fmu_dir:
+        from swarm_fmu_fmus.build import ForeignFmuDir, check_fmu_dir
+        try:                                 # never build over FMUs this project did not build
+            check_fmu_dir(args.fmu_dir)
+        except ForeignFmuDir as e:
+            print(f"swarm-run: {e}", file=sys.stderr)
+            return EXIT_USAGE
     if scenario.sweep is not None:           # many runs: one MCAP each plus summary.csv
         from ..sweep import run_sweep
         return run_sweep(scenario, args)

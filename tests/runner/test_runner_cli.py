@@ -71,3 +71,16 @@ def test_failure_mid_run_names_the_instance_and_time_and_keeps_a_valid_log(paper
     frames = read_mcap(failed)
     assert list(frames["/sat/sat1/state"].index) == [0.0, 0.5, 1.0]         # every step up to the failure
     assert read_metadata(failed)["swarm_fmu_status"]["status"] == "failed"
+
+
+def test_fmu_dir_with_fmus_it_did_not_build_is_refused_and_left_alone(tmp_path, capsys):
+    foreign = tmp_path / "theirs"
+    foreign.mkdir()
+    (foreign / "SatelliteDynamics.fmu").write_bytes(b"a user's own FMU")
+    paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper.yaml"
+    code = main([str(paper), "--fmu-dir", str(foreign), "-q", "-o", str(tmp_path / "x.mcap")])
+    err = capsys.readouterr().err
+    assert code == 2 and "did not build" in err and "Traceback" not in err
+    assert (foreign / "SatelliteDynamics.fmu").read_bytes() == b"a user's own FMU"
+    assert sorted(p.name for p in foreign.iterdir()) == ["SatelliteDynamics.fmu"]
+    assert not (tmp_path / "x.mcap").exists()
