@@ -1,17 +1,30 @@
 # Everything a fresh clone needs: `make run` and `make test`.
+# Two installs, each with its own stamp: `make run` (and build, validate, bench, reproduce) the
+# runtime dependencies only (pip install -e .); `make test` also the test extras (-e '.[test]':
+# pytest, scipy, pyarrow, libcosimpy, ecospy, nbclient, ...). Editing pyproject.toml redoes both.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.installed-stamp
+PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
+RUN_STAMP  := $(VENV)/.installed-run
+TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: install run test build validate bench clean
+.PHONY: install install-test run test build validate bench clean
 
-$(STAMP): pyproject.toml
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
-	touch $(STAMP)
 
-install: $(STAMP)
+$(RUN_STAMP): pyproject.toml | $(BIN)/python
+	$(PIP) -e .
+	touch $(RUN_STAMP)
+
+$(TEST_STAMP): pyproject.toml $(RUN_STAMP)
+	$(PIP) -e '.[test]'
+	touch $(TEST_STAMP)
+
+install: $(RUN_STAMP)
+
+install-test: $(TEST_STAMP)
 
 build: install
 	$(BIN)/swarm-fmu build
@@ -22,7 +35,7 @@ validate: build
 run: install
 	$(BIN)/swarm-run scenarios/paper.yaml
 
-test: install
+test: install-test
 	$(BIN)/python -m pytest
 
 bench: install

@@ -126,3 +126,14 @@ def test_link_and_actuator_faults_go_into_the_archive_and_give_swarm_runs_result
     ours = run_swarm(sc)
     assert np.array_equal(run_master(archive, "ordered", sc.simulation.n_steps), ours)
     assert not np.array_equal(ours, run_swarm(load_scenario(DATA / "trio_faults.yaml", overrides=["faults=null"])))
+
+
+def test_ssp_tools_help_and_bad_usage_need_no_tool_and_print_no_traceback():
+    import subprocess
+    import sys
+    cmd = [sys.executable, "-m", "swarm_fmu_runner.ssp_tools"]
+    p = subprocess.run(cmd + ["--help"], capture_output=True, text=True)
+    assert p.returncode == 0 and "libcosim" in p.stdout and "log_output_level" in p.stdout
+    for bad in ([], ["nosuchtool", "a.ssp", "1", "o.npz"], ["libcosim", "a.ssp", "many", "o.npz"]):
+        p = subprocess.run(cmd + bad, capture_output=True, text=True)
+        assert p.returncode == 2 and "usage:" in p.stderr and "Traceback" not in p.stderr
