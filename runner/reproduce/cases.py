@@ -23,13 +23,17 @@ U_MAX = (1, 2, 3, 4, 5, 10, 20, 50, None)          #: N m; None = no limit
 STEPS = (0.02, 0.01, 0.005, 0.002, 0.001)           #: s
 D0_SCALE = (0.5, 1, 2, 4)
 K_I = (0, 0.01, 0.03, 0.1, 0.3, 1, 3, 6)   #: k^i with k^j = (2/3) k^i (the paper's 6/4 and 3/2); 0 = no links (paper-k0)
+READING_KI = 0.1    #: the k^i whose limited Scenario 1 settles in the paper's 38 s (the k^i sweep)
+#: (scenario, scale of READING_KI): the paper's variants under that reading; 0.5 = the paper's
+#: halving of both weights (k^i 6 -> 3, k^j 4 -> 2)
+READING_CASES = (("paper", 1.0), ("paper-dist2", 1.0), ("paper-ab", 1.0), ("paper", 0.5))
 LONG_T = 300.0      #: coordinated saturated sweeps run to 300 s: at |u| <= 1 they do not settle within 100 s
 
 
 @dataclass(frozen=True)
 class Job:
     key: str                       #: unique id; for cases also the MCAP stem
-    group: str                     #: case | umax | h | d0 | ki | dist2-d0 | engine | band
+    group: str                     #: case | umax | h | d0 | ki | reading | dist2-d0 | engine | band
     scenario: str                  #: scenario file name in scenarios/
     overrides: tuple = ()
     param: object = None           #: the swept value (None = not a sweep / no limit)
@@ -105,6 +109,12 @@ def sweep_jobs(folder) -> list[Job]:
             ov = (f"network.link_defaults.k_i={float(ki)!r}",
                   f"network.definitions.k212={2 * ki / 3:.6g}*(mod(t, 7) <= 6)") + ((long,) if limited else ())
             jobs.append(Job(f"ki:{base}:{ki}", "ki", f"{base}.yaml", ov, float(ki), meta={"base": base}))
+    # the weak-coordination reading of the paper's 38 s (k^i = READING_KI under the limit) applied
+    # to the paper's other variants: does it give their numbers too?
+    for base, scale in READING_CASES:
+        ki = READING_KI * scale
+        ov = (f"network.link_defaults.k_i={ki!r}", f"network.definitions.k212={2 * ki / 3:.6g}*(mod(t, 7) <= 6)", long)
+        jobs.append(Job(f"reading:{base}:{scale:g}", "reading", f"{base}.yaml", ov, ki, meta={"base": base, "scale": scale}))
     # the doubled disturbances met by Scenario 1's unchanged switching gain (no retuning)
     for base in ("paper-dist2", "paper-nolimit-dist2"):
         jobs.append(Job(f"dist2-d0:{base}", "dist2-d0", f"{base}.yaml", d0_overrides(folder, f"{base}.yaml", 1.0, "paper.yaml"),

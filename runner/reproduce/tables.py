@@ -104,6 +104,27 @@ def aliases_note(results) -> str:
             + "; ".join(f"`{k}` = `{v}`" for k, v in same) + ".\n")
 
 
+READING_ROWS = (("Scenario 1: both errors settle in 38 s", "reading:paper:1", "38 s"),
+                ("disturbances × 2: \"no obvious variety\"", "reading:paper-dist2:1", "≈ 38 s"),
+                ("a, b doubled: settling 38 → 50 s", "reading:paper-ab:1", "50 s"),
+                ("k^i, k^j halved: tracking \"not influenced\"", "reading:paper:0.5", "≈ 38 s"),
+                ("k^i = k^j = 0: settling 55 s", "paper-k0", "55 s"))
+
+
+def reading_table(results, tols=MAIN_TOLS) -> str:
+    """The paper's Scenario-1 family under the weak-coordination reading (k^i = 0.1, |u| <= 1 N m)."""
+    out = ["| paper's claim | run | k^i | paper | swarm settles to " + " / ".join(f"{t:g}" for t in tols) + " deg (s) |",
+           "|---|---|---|---|---|"]
+    for claim, key, paper in READING_ROWS:
+        if key not in results:
+            continue
+        r = results[key]
+        ki = 0 if key == "paper-k0" else r["param"]
+        out.append(f"| {claim} | `{key}` | {ki:g} | {paper} | "
+                   + " / ".join(_t(swarm_settling(r, t)) for t in tols) + " |")
+    return "\n".join(out) + "\n"
+
+
 def band_table(results, keys, members, robust_s, tols=MAIN_TOLS) -> str:
     """Swarm settling of each key at h = 0.01 s and its band over the ensemble (the base run and
     each truncation-level change), per tolerance."""
@@ -153,6 +174,8 @@ def write_tables(results, path, tolerances, tol_keys, remark7_candidates, demand
              "\n## Coordination weight (k^i on every link, k^j = 2/3 k^i, h = 0.01 s)\n\nWith |u| <= 1 N m:\n\n",
              sweep_table(results, "ki", "paper", "k^i"),
              "\nWithout the limit:\n\n", sweep_table(results, "ki", "paper-nolimit", "k^i"),
+             "\nThe paper's Scenario-1 family read with weak coordination (k^i = 0.1 on every link, k^j = 2/3 k^i, "
+             "|u| <= 1 N m, 300 s runs; the halved-weights row uses k^i = 0.05):\n\n", reading_table(results),
              "\n## Switching-gain sweep (d0 × the `d0: auto` default, h = 0.01 s)\n"]
     for base in ("paper-nolimit", "paper-nolimit-k0", "paper", "paper-k0"):
         parts += [f"\n`{base}`:\n\n", sweep_table(results, "d0", base, "d0 scale")]
