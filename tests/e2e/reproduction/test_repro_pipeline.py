@@ -20,7 +20,7 @@ def test_job_list_is_complete_and_unique():
     assert cases == set(rc.CASES) | {c.replace("paper", "paper-nolimit", 1) for c in rc.CASES}
     for stem, _, _, names in rc.PAPER_FIGURES:
         assert set(names) <= cases
-    assert {j.group for j in jobs} == {"case", "umax", "h", "d0", "ki", "dist2-d0", "engine", "band"}
+    assert {j.group for j in jobs} == {"case", "umax", "h", "d0", "ki", "reading", "dist2-d0", "engine", "band"}
     assert {0.01, 0.03, 0.1} <= {j.param for j in jobs if j.group == "ki"}     # the weak-coordination end
     bands = [j for j in jobs if j.group == "band"]
     assert len(bands) == len(rc.BAND_KEYS) * len(rc.ENSEMBLE)
