@@ -103,3 +103,28 @@ def test_a_native_c_dynamics_fmu_fills_the_role_with_the_same_result(native_fmu,
         assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k
     from swarm_fmu.mcaplog.reader import read_metadata
     assert "NativeSatelliteDynamics" in str(read_metadata(out)["swarm_fmu"]["fmus"])
+
+
+@pytest.fixture(scope="module")
+def own_controller(tmp_path_factory):
+    out = tmp_path_factory.mktemp("own_ctl")
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(HERE / "data" / "own_controller.py"),
+                    "-d", str(out)], check=True, cwd=out, stdout=subprocess.DEVNULL)
+    return out / "MyController.fmu"
+
+
+def test_a_controller_whose_s_depends_on_the_coordination_inputs_needs_accept_lag(own_controller, builtin,
+                                                                                  fmu_dir, tmp_path, capsys):
+    out = tmp_path / "ctl.mcap"
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT,
+                     "--set", f"fmus.controller={own_controller}") == 2
+    err = capsys.readouterr().err
+    assert "depends on the coordination inputs" in err and "accept_lag" in err and not out.exists()
+    assert swarm_run(PAPER, "-o", out, "--fmu-dir", fmu_dir, "-q", *SHORT,
+                     "--set", f"fmus.controller={{fmu: {own_controller}, accept_lag: true}}") == 0
+    own = states(out)
+    # the same law, but s read before this step's coordination inputs: the run is the built-in
+    # one with the previous step's K, S, Phi in s's evaluation; s itself does not use them, so
+    # the two agree (the lag is only in what the master may assume, not in this FMU's values)
+    for k in own:
+        assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k

@@ -21,7 +21,7 @@ from .system import Component, SystemWiring
 ROLE_DEFAULTS = {
     "dynamics": {"disturbance_B": 0.0, "substeps": 1, "actuator_fail_time": 1e300,
                  "actuator_stuck_B": 0.0, "torque_bias_B": 0.0},
-    "controller": {"manifold": "fsm", "boundary_layer": 0.0},
+    "controller": {"manifold": "fsm", "manifold_kind": 1, "boundary_layer": 0.0},
     "reference": {"substeps": 1},
 }
 #: outputs the master reads from a role, besides what the connections carry
@@ -127,6 +127,9 @@ def check_component(comp: Component, md, wiring: SystemWiring) -> list[Problem]:
             problems.append(_problem(comp, f"the FMU {md.modelName!r} has no variable {name!r}",
                                      f"parameters.{name}"))
             continue
+        if role_base in ("manifold", "manifold_kind") and ({comp.fmi_name("manifold"), comp.fmi_name("manifold_kind")}
+                                                           & set(vars_)):
+            continue                  # the manifold is set in whichever form the FMU has
         default = defaults.get(role_base)
         same = default is not None and (value == default or (isinstance(value, float) and isinstance(default, float)
                                                              and math.isclose(value, default)))

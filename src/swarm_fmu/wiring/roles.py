@@ -96,7 +96,8 @@ CONTROLLER_ROLE = Role(
              _v("omega_BR_B", "rad/s"), _s("theta_err_deg", "deg")),
     parameters=(Port("J0", 9, "kg.m2"), _s("a", "1/s"), _s("b", "1/s"), _s("alpha", "1"), _s("eps", "1"),
                 _s("d0", "rad/s2"), _s("u_max", "N.m"), _s("boundary_layer", "1/s"),
-                _s("manifold", None, "String"), _s("limit_torque", None, "Boolean")),
+                _s("manifold", None, "String"), _s("manifold_kind", None, "Integer"),
+                _s("limit_torque", None, "Boolean")),
     independent=tuple((o, ("coord_K", "coord_S", "coord_Phi")) for o in ("s", "sigma_BR", "omega_BR_B", "theta_err_deg")))
 
 ROLES = {r.name: r for r in (REFERENCE_ROLE, DYNAMICS_ROLE, CONTROLLER_ROLE)}

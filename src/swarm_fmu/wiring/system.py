@@ -18,7 +18,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from .roles import (COORD, CONTROLLER, DYN_OUT, DYNAMICS, NETWORK, REF_OUT, REFERENCE, SLIDING,
+from .roles import (MANIFOLD_KIND, COORD, CONTROLLER, DYN_OUT, DYNAMICS, NETWORK, REF_OUT, REFERENCE, SLIDING,
                     TORQUE_IN, controller_parameters, dynamics_parameters, reference_parameters)
 
 
@@ -86,6 +86,9 @@ def _renamed(entry, params: dict) -> tuple[tuple, tuple]:
 
 
 def _role_component(name, role, model, params, sat_name, entry):
+    if role == "controller" and entry is not None and not entry.builtin:
+        kinds = {v: k for k, v in MANIFOLD_KIND.items()}     # a user FMU may take either form
+        params = {**params, "manifold": kinds[params["manifold_kind"]]}
     if entry is not None and entry.builtin:
         model, entry_fmu = entry.fmu, None
     else:
