@@ -223,7 +223,7 @@ def run_one(task: dict, deliver=None, stop=None) -> dict:
     try:
         try:                         # setting up can fail too (e.g. an FMU refusing a parameter)
             fmu_paths = _fmu_paths(task) if task["engine"] == "fmu" else {}
-            if task["engine"] == "fmu" and task.get("pool", True):
+            if task["engine"] == "fmu" and task.get("pool", True) and not sc.uses_own_fmus:
                 plant = PooledFmuPlant(sc, fmu_paths, pool_for(fmu_paths))
             res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop,
                           fmu_dir=Path(next(iter(fmu_paths.values()))).parent if fmu_paths else None)
