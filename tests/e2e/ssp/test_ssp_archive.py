@@ -146,9 +146,15 @@ def test_the_network_fmu_carries_the_scenarios_tables(archive, paper20, tmp_path
     assert got["delay"].shape == (2001, 12)
 
 
+def _archived(w):
+    """What an archive records of a wiring: components (name, model, parameters), connections,
+    h, t_end (not the scenario-side bookkeeping a Component may carry: role, satellite, ...)."""
+    return (w.name, [(c.name, c.model, c.parameters) for c in w.components], w.connections, w.h, w.t_end)
+
+
 def test_reading_the_archive_back_gives_the_wiring_it_was_written_from(archive, paper20):
     wiring, _ = read_ssp(archive)
-    assert wiring == swarm_wiring(paper20)
+    assert _archived(wiring) == _archived(swarm_wiring(paper20))
 
 
 def test_read_ssp_lists_every_problem_of_a_broken_archive(archive, tmp_path):
@@ -173,7 +179,7 @@ def test_satellite_names_that_are_not_identifiers_are_quoted_in_the_network_fmu(
     res = export_ssp(sc, tmp_path / "pair.ssp", fmu_dir=fmu_dir)
     assert (res.components, res.connections) == (6, 52)
     wiring, connectors = read_ssp(res.path)
-    assert wiring == swarm_wiring(sc)
+    assert _archived(wiring) == _archived(swarm_wiring(sc))
     assert connectors["network"]["'sat-a'.s[1]"] == ("input", "Real")
     assert connectors["network"]["b_2.coord_Phi"] == ("output", "Real")
 
