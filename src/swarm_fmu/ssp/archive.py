@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import hashlib
 import tempfile
 import zipfile
 from dataclasses import dataclass
@@ -47,11 +48,17 @@ def export_ssp(scenario, out, fmus: dict, network_fmu) -> ExportResult:
     out = Path(out)
     wiring = swarm_wiring(scenario)
     fmus = dict(fmus)
+    renamed = {}                       # a user's own FMUs go into the archive under a name of their own
+    for c in wiring.components:
+        if c.fmu is not None and c.model not in renamed:
+            key = f"{Path(c.fmu).stem}-{hashlib.sha256(Path(c.fmu).read_bytes()).hexdigest()[:8]}"
+            renamed[c.model], fmus[key] = key, Path(c.fmu)
     with tempfile.TemporaryDirectory(prefix="swarm_fmu_ssp_") as tmp:
         tables = network_tables.write_tables(network_tables.network_tables(scenario),
                                              Path(tmp) / network_tables.FILE_NAME)
         fmus[NETWORK] = network_fmu(tables, Path(tmp) / f"{NETWORK}.fmu")
         mds = {model: read_model_description(str(p)) for model, p in fmus.items()}
+        wiring = wiring.concrete(renamed, mds)
         problems = ssd.check_against(wiring, mds)
         if problems:
             raise ExportError(problems)

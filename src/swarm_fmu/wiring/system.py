@@ -65,6 +65,24 @@ class SystemWiring:
     h: float
     t_end: float
 
+    def concrete(self, models: dict, model_descriptions: dict) -> "SystemWiring":
+        """This wiring in the FMUs' own terms, for a tool that knows nothing of roles: every
+        connector under the FMU's own name (``Component.fmi_name``), user FMUs renamed to the
+        model keys in ``models`` (old model -> new), and only the parameters each FMU has (a
+        role parameter the check let a user FMU lack is left out)."""
+        comps, by = [], {}
+        for c in self.components:
+            m = models.get(c.model, c.model)
+            md = model_descriptions.get(m)
+            names = {v.name for v in md.modelVariables} if md is not None else None
+            params = tuple((k, v) for k, v in c.parameters if names is None or k in names)
+            by[c.name] = c
+            comps.append(Component(c.name, m, params, c.role, c.satellite))
+        name = lambda el, var: by[el].fmi_name(var) if el in by else var
+        conns = tuple(Connection(k.start_element, name(k.start_element, k.start_connector),
+                                 k.end_element, name(k.end_element, k.end_connector)) for k in self.connections)
+        return SystemWiring(self.name, tuple(comps), conns, self.h, self.t_end)
+
 
 def var_prefix(name: str) -> str:
     """A satellite's name in the network FMU's variable names (as fmus/swarm_fmu_network.py)."""
