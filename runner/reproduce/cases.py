@@ -124,7 +124,8 @@ def sweep_jobs(folder) -> list[Job]:
 
 
 #: the settling times that get a band: each is run again with every ENSEMBLE change
-BAND_KEYS = ("paper", "paper-k0", "paper-nolimit", "paper-nolimit-k0", "paper-nolimit-ab",
+BAND_KEYS = ("paper", "paper-k0", "paper-nolimit", "paper-nolimit-k0", "paper-nolimit-ab", "paper-nolimit-dist2",
+             "paper-nolimit-k3-2", "paper-nolimit-k6-3", "ki:paper-nolimit:0.3", "ki:paper-nolimit:1",
              "umax:paper:1", "umax:paper:2", "umax:paper:3", "umax:paper:4", "umax:paper:5",
              "ki:paper:0.01", "ki:paper:0.03", "ki:paper:0.1", "ki:paper:0.3", "ki:paper:1", "ki:paper:3")
 #: truncation-level changes that leave the model as it is: (name, what it changes)

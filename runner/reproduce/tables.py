@@ -143,6 +143,19 @@ def band_table(results, keys, members, robust_s, tols=MAIN_TOLS) -> str:
     return "\n".join(out) + "\n"
 
 
+def band_members_table(results, keys, members, tol=0.01) -> str:
+    """Swarm settling to `tol` of every ensemble member of each key: which change moves it."""
+    names = ["base"] + [n for n, _ in members]
+    out = ["| run | " + " | ".join("h = 0.01 s (base)" if n == "base" else f"`{n}`" for n in names) + " |",
+           "|---" * (1 + len(names)) + "|"]
+    for key in keys:
+        if key not in results:
+            continue
+        _, _, got = band(results, key, tol)
+        out.append(f"| `{key}` | " + " | ".join(_t(got.get(n)) for n in names) + " |")
+    return "\n".join(out) + "\n"
+
+
 def write_tables(results, path, tolerances, tol_keys, remark7_candidates, demand_md: str, wall: float) -> None:
     from swarm_fmu.analysis import settling_rule
     from .cases import BAND_KEYS, ENSEMBLE, ROBUST_S
@@ -187,6 +200,7 @@ def write_tables(results, path, tolerances, tol_keys, remark7_candidates, demand
               f"swarm settling time over the {1 + len(ENSEMBLE)} runs; a band at most {ROBUST_S:g} s wide is "
               "called robust (to its width, at least 0.01 s); otherwise ± half its width.\n\n",
               band_table(results, BAND_KEYS, ENSEMBLE, ROBUST_S),
+              "\nEvery member, swarm settling to 0.01 deg (s):\n\n", band_members_table(results, BAND_KEYS, ENSEMBLE),
               "\n## Tolerance choice (swarm settling, s)\n\n", tolerance_table(results, tol_keys, tolerances),
               "\n## Remark 7 (Figs. 1-2): which a, b, α fit the paper's axes\n\n", remark7_fit_table(remark7_candidates),
               "\n## What the sliding manifold demands at t = 0 (Scenario 1, |u_k| <= 1 N m)\n\n", demand_md]
