@@ -1,8 +1,9 @@
 """Sweep throughput: 16 runs of scenarios/montecarlo.yaml serially (--workers 0, the baseline)
 vs on a 2-process Dask LocalCluster (--workers 2), end to end (`swarm-run` in a subprocess:
-interpreter start, planning, runs, summary, histogram). The LocalCluster start-up (cluster +
-client, in this process) is measured on its own and reported separately, with the ratio
-that excludes it. Target: >= 1.7x.
+interpreter start, planning, runs, summary, histogram; on Dask also the FMUs and the
+scenario shipped to each worker and every log sent back: bench_sweep_shipping.py). The
+LocalCluster start-up (cluster + client, in this process) is measured on its own and reported
+separately, with the ratio that excludes it. Target: >= 1.7x.
 
 Run: .venv/bin/python benchmarks/bench_sweep.py [--repeats 3] [--runs 16] [--t-end 100] [--workers 2]
 """

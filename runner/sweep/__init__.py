@@ -132,6 +132,9 @@ def run_sweep(scenario, args) -> int:
         except Unreachable as exc:
             print(f"swarm-run: {exc}; nothing was run", file=sys.stderr)
             return EXIT_FAILED
+        except KeyboardInterrupt:
+            print("swarm-run: interrupted while connecting to Dask; nothing was run", file=sys.stderr)
+            return exits.INTERRUPTED[signal.SIGINT]
     elif output.url is not None:            # in this process, to an fsspec URL
         tasks = [{**t, "log": {"mode": "fsspec", "url": output.url}} for t in tasks]
     subset = bool(chosen) or sw.only is not None

@@ -1,0 +1,142 @@
+"""What shipping costs on Dask: the FMUs and the scenario out to a worker (once per worker) and
+a run's MCAP back to the client, against the wall time of one 100 s run of
+scenarios/montecarlo.yaml (run 0, t_end = 100 s) on that worker. Target: <= 5 %.
+
+On a LocalCluster of 1 worker process (its own TMPDIR, so its FMU cache starts empty):
+- the run itself, as a task that writes its log where it is told (no shipping; the baseline);
+- FMUs + scenario: ``register_plugin(Shipment)`` with an empty cache on the worker (pickling,
+  client -> scheduler -> worker, writing and hashing the .fmu files there);
+- the log back, inline (the default below 64 MiB) and pulled in chunks (16 MiB): a worker task
+  ``send_log`` on a copy of the run's own log, then the client's checked atomic write, minus
+  the round trip of an empty task;
+- and end to end: the same run as ``swarm-run --scheduler`` makes it (shipped FMUs and
+  scenario, log sent back) against the baseline task.
+
+Run: .venv/bin/python benchmarks/bench_sweep_shipping.py [--repeats 5] [--runs 3] [--t-end 100]
+"""
+import argparse
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MC = ROOT / "scenarios" / "montecarlo.yaml"
+TARGET = 0.05
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=3, help="100 s runs per way of making them")
+    ap.add_argument("--t-end", type=float, default=100.0)
+    args = ap.parse_args(argv)
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_fmus.build import ensure_built
+    from swarm_fmu_runner.sweep import plan_sweep, shipped, tasks_for
+    from swarm_fmu_runner.sweep import ship
+    from swarm_fmu_runner.sweep.dask import Shipment, _receive, start, stop
+    from swarm_fmu_runner.sweep.output import LocalOutput
+    from swarm_fmu_runner.sweep.worker import run_one
+
+    sc = load_scenario(MC, ["sweep.runs=1", f"simulation.t_end={args.t_end}"])
+    planner, plans = plan_sweep(sc)
+    fmu_paths = ensure_built()
+    with tempfile.TemporaryDirectory(prefix="bench_shipping_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "worker-tmp").mkdir()
+        old_tmpdir = os.environ.get("TMPDIR")
+        os.environ["TMPDIR"] = str(tmp / "worker-tmp")     # the worker's own (empty) cache
+        try:
+            client, cluster, _ = start(None, 1)
+        finally:
+            if old_tmpdir is None:
+                os.environ.pop("TMPDIR")
+            else:
+                os.environ["TMPDIR"] = old_tmpdir
+            tempfile.tempdir = None
+        try:
+            payload = {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc)}
+            size_fmus = sum(len(b) for _, b in payload["fmus"]["files"].values())
+            # FMUs + scenario out, with an empty cache each time
+            t_fmus = []
+            for k in range(args.repeats):
+                client.run(ship.forget)
+                t0 = time.perf_counter()
+                client.register_plugin(Shipment(payload), name=f"bench-shipment-{k}")
+                t_fmus.append(time.perf_counter() - t0)
+                client.unregister_worker_plugin(f"bench-shipment-{k}")
+            client.register_plugin(Shipment(payload), name="bench-shipment")
+
+            # the runs: the baseline task (log written in place) and as a sweep makes them
+            local = tasks_for(sc, planner, plans, tmp / "baseline", "fmu", fmu_paths)[0]
+            (tmp / "baseline").mkdir()
+            out = LocalOutput(tmp / "shipped")
+            inline_max, chunk = ship.log_limits()
+            remote = shipped([local], payload, {"mode": "return", "inline_max": inline_max})[0]
+            t_base, t_e2e, w_base, w_e2e = [], [], [], []
+            for _ in range(args.runs):
+                t0 = time.perf_counter()
+                row = client.submit(run_one, local, pure=False).result()
+                t_base.append(time.perf_counter() - t0)
+                w_base.append(row["wall_s"])
+                assert row["status"] == "ok", row
+                t0 = time.perf_counter()
+                row = client.submit(run_one, remote, pure=False).result()
+                _receive(client, out, row["log"], chunk)
+                t_e2e.append(time.perf_counter() - t0)
+                w_e2e.append(row["wall_s"])
+                assert row["status"] == "ok", row
+            log = Path(local["mcap"])
+            size_log = log.stat().st_size
+
+            # the log back: inline and in chunks, minus an empty task's round trip
+            def ship_back(how):
+                copy = tmp / "worker-side.mcap"
+                client.submit(shutil.copyfile, str(log), str(copy), pure=False).result()
+                t0 = time.perf_counter()
+                info = client.submit(ship.send_log, copy, how, pure=False).result()
+                _receive(client, out, info, chunk)
+                return time.perf_counter() - t0
+            empty = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                client.submit(len, "x", pure=False).result()
+                empty.append(time.perf_counter() - t0)
+            rt = statistics.median(empty)
+            t_inline = [ship_back({"mode": "return", "inline_max": inline_max}) - rt for _ in range(args.repeats)]
+            t_chunks = [ship_back({"mode": "return", "inline_max": 0}) - rt for _ in range(args.repeats)]
+        finally:
+            stop(client, cluster)
+
+    med = statistics.median
+    run_s = med(w_base)
+    fm, li, lc = med(t_fmus), med(t_inline), med(t_chunks)
+    print(f"one {args.t_end:g} s run of montecarlo.yaml on 1 LocalCluster worker, {os.cpu_count()} cores,"
+          f" medians of {args.repeats} (runs: {args.runs}); load average {os.getloadavg()[0]:.2f}")
+    print(f"  run (baseline task, log written in place): {run_s:7.3f} s inside the worker,"
+          f" {med(t_base):.3f} s submit to result")
+    print(f"  FMUs + scenario out ({size_fmus / 1e6:.2f} MB, empty cache): {fm * 1e3:7.1f} ms   samples "
+          + ", ".join(f"{x * 1e3:.0f}" for x in t_fmus))
+    print(f"  log back ({size_log / 1e6:.2f} MB) inline:   {li * 1e3:7.1f} ms   samples "
+          + ", ".join(f"{x * 1e3:.0f}" for x in t_inline))
+    print(f"  log back in {chunk >> 20} MiB chunks:      {lc * 1e3:7.1f} ms   samples "
+          + ", ".join(f"{x * 1e3:.0f}" for x in t_chunks))
+    print(f"  end to end, as a sweep makes it: {med(t_e2e):.3f} s vs {med(t_base):.3f} s baseline"
+          f" ({100 * (med(t_e2e) / med(t_base) - 1):+.1f} %, run-to-run noise included)   samples "
+          + ", ".join(f"{a:.2f}/{b:.2f}" for a, b in zip(t_e2e, t_base)))
+    out_e2e = med([a - b for a, b in zip(t_e2e, w_e2e)])
+    out_base = med([a - b for a, b in zip(t_base, w_base)])
+    print(f"  outside the run itself (submit to log written, minus the worker's run time):"
+          f" {out_e2e * 1e3:.1f} ms as a sweep makes it, {out_base * 1e3:.1f} ms baseline")
+    worst = (fm + max(li, lc)) / run_s
+    print(f"  shipping = (FMUs + log) / run = {100 * (fm + li) / run_s:.2f} % inline, {100 * worst:.2f} % chunked"
+          f" (target <= {100 * TARGET:g} %, FMUs counted whole for one run): {'PASS' if worst <= TARGET else 'FAIL'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
