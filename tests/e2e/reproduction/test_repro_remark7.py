@@ -47,3 +47,11 @@ def test_paper_text_trends_hold_for_a_b_1():
     assert 0 < data_l[1e-7][1][1] - data_l[1e-7][1][0] < 1
     assert abs(data_t[1e-7][1][1] - data_t[1e-1][1][1]) < 0.5
     assert data_t[1e-7][1][1] - data_t[1e-7][1][0] > 4
+
+
+@pytest.mark.parametrize("alpha", [0.8, 0.9])
+def test_other_alphas_fit_the_axes_too_so_the_match_is_only_consistency(alpha):
+    # docs/reproduction.md says "consistent with a = b = 1, alpha = 5/7": the paper's text has the
+    # figures' axes, not their curves, and these alphas pass the same axis checks.
+    assert 10 < _max("l", 1, 1, alpha) <= PAPER_REMARK7_TOP["l"]
+    assert 5 < _max("t", 1, 1, alpha) <= PAPER_REMARK7_TOP["t"]
