@@ -40,12 +40,17 @@ How the status reaches the host. pythonfmu 0.7.0's binary (PySlaveInstance.cpp, 
 a Python call that returns to fmi2OK, a doStep returning False to fmi2Discard, and any Python
 exception to fmi2Fatal, after already releasing the Python instance (freeing it afterwards
 double-frees). It offers no fmi2Error to Python. So this base never raises into pythonfmu; it
-logs the refusal with its status and, in doStep, returns False. The FMI status of a call is
-therefore the worst of what the binary returns and the statuses of the messages logged during
-the call: a native layer in front of pythonfmu's binary that forwards the logger (with
-pythonfmu's debug logging always on, filtered for the host) returns exactly that. With the
-stock binary alone, a refused doStep returns fmi2Discard and other refused calls fmi2OK, with
-the fmi2Error message logged.
+logs the refusal with its status and, in doStep, returns False. The native loader in front of
+pythonfmu's binary (fmus/loader/swarm_fmu_loader.c, compiled at build time) returns the worst
+of what the binary returned and the statuses logged during the call: the host gets fmi2Error
+(fmi2Discard for a step the model could not complete) exactly when this base logged it. The
+loader runs pythonfmu with debug logging always on and filters for the host as FMI 2.0 says:
+messages of fmi2Warning or worse always reach the host's logger, fmi2OK (debug) messages only
+with loggingOn and, if the host named categories (fmi2SetDebugLogging), only in one of them.
+Without the loader (the FMU was built where no C compiler was found), the host talks to
+pythonfmu's binary directly: a refused doStep returns fmi2Discard, every other refused call
+fmi2OK, and the fmi2Error message reaches the host's logger only if it instantiated with
+loggingOn = true.
 """
 import math
 import traceback

@@ -17,6 +17,25 @@
  *   3. dlopen pythonfmu's binary (RTLD_LOCAL) next to this file and forward every fmi2* call.
  * If any step fails, one message goes to the FMI logger and fmi2Instantiate returns NULL.
  *
+ * The status a call returns. pythonfmu's binary returns fmi2OK for every Python method that
+ * returns (fmi2Discard for a doStep returning False): the slave (fmus/swarm_fmu_slave.py) reports
+ * a refused call by logging it with its status. So the loader hands the host its own record as the
+ * fmi2Component, gives pythonfmu a logger of its own (relay) with debug logging always on, and
+ * returns the worst of what pythonfmu returned and the statuses logged during the call. What
+ * reaches the host's logger follows FMI 2.0 (2.1.3, 2.1.5): a message with status fmi2Warning or
+ * worse is always passed on (the status says the logger was called); an fmi2OK message is debug
+ * logging, passed on only with loggingOn (fmi2Instantiate, fmi2SetDebugLogging) and, if the host
+ * named categories, only in one of them. Messages are passed as printf formats ('%' doubled).
+ *
+ * At exit. pythonfmu 0.7.0's binary keeps its PyState in a global std::shared_ptr, destroyed
+ * twice when the process exits: once as a C++ static (an atexit handler registered when the
+ * binary is loaded), then again in its ELF destructor (onLibraryUnload assigns nullptr to the
+ * destroyed pointer), which decrements a counter inside the freed block: glibc later aborts with
+ * "corrupted double-linked list" or "free(): corrupted unsorted chunks", depending on the heap
+ * (about half the runs of some call sequences). The loader registers its own exit handler after
+ * loading the binary, so it runs first and calls the binary's finalizePythonInterpreter(): the
+ * pointer is null before either destruction, and both become no-ops.
+ *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
  *   cc -shared -fPIC -O2 -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11 -Wl,-z,nodelete
  *      -o <model>.so swarm_fmu_loader.c -ldl -lpthread
@@ -63,6 +82,15 @@ static struct {
     FMI2_FUNCS(X)
 #undef X
 } inner;
+
+/* ---- at exit: pythonfmu's PyState, see the top of this file -------------------------------------------------- */
+static void (*inner_finalize)(void);
+
+static void finalize_inner(void)
+{
+    if (inner_finalize)
+        inner_finalize();
+}
 
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static int loaded = 0;          /* 1: inner resolved */
@@ -268,6 +296,10 @@ static int load_inner(char *err, size_t n)
         snprintf(err, n, "swarm-fmu: %s does not export the FMI 2.0 functions", path);
         return 0;
     }
+    /* registered after the binary's own static destructors, so it runs before them at exit */
+    inner_finalize = (void (*)(void))dlsym(h, "finalizePythonInterpreter");
+    if (inner_finalize)
+        atexit(finalize_inner);
     return 1;
 }
 
@@ -300,6 +332,85 @@ static void resources_dir(fmi2String uri, char *out, size_t n)
     out[j] = 0;
 }
 
+/* ---- per-instance record: the host's logger and the worst status logged in a call ---------- */
+#define INST_MAGIC 0x53574d49u            /* "SWMI" */
+
+typedef struct {
+    unsigned magic;
+    fmi2Status worst;                     /* the worst status logged during the current call */
+    fmi2Component inner;                  /* pythonfmu's component */
+    fmi2CallbackFunctions cb;             /* what pythonfmu got (it keeps the pointer) */
+    fmi2CallbackLogger host_logger;
+    fmi2ComponentEnvironment host_env;
+    int debug;                            /* the host's loggingOn */
+    size_t ncats;
+    char **cats;                          /* the host's categories (copies), none: all */
+    char *name;                           /* the instance name, for the loader's own messages */
+} Inst;
+
+static void free_cats(Inst *r)
+{
+    for (size_t i = 0; i < r->ncats; i++)
+        free(r->cats[i]);
+    free(r->cats);
+    r->cats = NULL;
+    r->ncats = 0;
+}
+
+static int wanted(const Inst *r, fmi2Status status, fmi2String category)
+{
+    if (status >= fmi2Warning)            /* FMI 2.0: warnings and errors are always logged */
+        return 1;
+    if (!r->debug)
+        return 0;
+    if (r->ncats == 0)
+        return 1;
+    for (size_t i = 0; i < r->ncats; i++)
+        if (category && strcmp(r->cats[i], category) == 0)
+            return 1;
+    return 0;
+}
+
+/* pythonfmu's logger: records the status, passes the message on as the host asked. pythonfmu
+ * passes the text as the format, with no arguments: for the host it becomes a format again. */
+static void relay(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                  fmi2String message, ...)
+{
+    Inst *r = (Inst *)env;
+    if (!r)
+        return;
+    if (status > r->worst && status <= fmi2Fatal)
+        r->worst = status;
+    if (!r->host_logger || !wanted(r, status, category))
+        return;
+    const char *msg = message ? message : "";
+    if (!strchr(msg, '%')) {
+        r->host_logger(r->host_env, name, status, category, msg);
+        return;
+    }
+    size_t n = strlen(msg), k = 0;
+    char *esc = malloc(2 * n + 1);
+    if (!esc) {
+        r->host_logger(r->host_env, name, status, category, "(message dropped: out of memory)");
+        return;
+    }
+    for (size_t i = 0; i < n; i++) {
+        esc[k++] = msg[i];
+        if (msg[i] == '%')
+            esc[k++] = '%';
+    }
+    esc[k] = 0;
+    r->host_logger(r->host_env, name, status, category, esc);
+    free(esc);
+}
+
+/* The instance behind a host's component, or NULL (then the call returns fmi2Error). */
+static inline Inst *inst(fmi2Component c)
+{
+    Inst *r = (Inst *)c;
+    return (r && r->magic == INST_MAGIC) ? r : NULL;
+}
+
 /* ---- FMI 2.0 ---------------------------------------------------------------------------- */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -321,54 +432,117 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         say(functions, instanceName, failure);
         return NULL;
     }
-    return inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
+    Inst *r = calloc(1, sizeof *r);
+    if (!r) {
+        say(functions, instanceName, "swarm-fmu: out of memory");
+        return NULL;
+    }
+    r->magic = INST_MAGIC;
+    r->name = strdup(instanceName ? instanceName : "?");
+    r->host_logger = functions ? functions->logger : NULL;
+    r->host_env = functions ? functions->componentEnvironment : NULL;
+    r->debug = loggingOn == fmi2True;
+    if (functions)
+        r->cb = *functions;
+    r->cb.logger = relay;                 /* pythonfmu's debug logging is always on: relay filters */
+    r->cb.componentEnvironment = r;
+    r->inner = inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &r->cb, visible, fmi2True);
+    if (!r->inner) {
+        r->magic = 0;
+        free(r->name);
+        free(r);
+        return NULL;
+    }
+    return r;
 }
 
-/* Every other call forwards to pythonfmu; before a successful load there is no instance. */
-#define FWD(fn, params, args)                           \
-    fmi2Status fmi2##fn params                          \
-    {                                                   \
-        if (!loaded || !inner.fn) return fmi2Error;     \
-        return inner.fn args;                           \
+/* Every other call forwards to pythonfmu with its component and returns the worse of what it
+ * returned and what was logged during the call; a component that is not one of ours (NULL, or
+ * already freed) is refused with fmi2Error. */
+#define FWD(fn, params, args)                                   \
+    fmi2Status fmi2##fn params                                  \
+    {                                                           \
+        Inst *r = inst(c);                                      \
+        if (!r || !inner.fn) return fmi2Error;                  \
+        r->worst = fmi2OK;                                      \
+        fmi2Status st_ = inner.fn args;                         \
+        return st_ > r->worst ? st_ : r->worst;                 \
     }
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (loaded && c)
-        inner.FreeInstance(c);
+    Inst *r = inst(c);
+    if (!r)
+        return;
+    inner.FreeInstance(r->inner);
+    r->magic = 0;
+    free_cats(r);
+    free(r->name);
+    free(r);
 }
 
-FWD(SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]), (c, on, n, cats))
+/* Kept here (pythonfmu logs everything to relay, which filters): loggingOn, and the categories. */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[])
+{
+    Inst *r = inst(c);
+    if (!r)
+        return fmi2Error;
+    if (n > 0 && !cats) {
+        relay(r, r->name ? r->name : "?", fmi2Error, "logStatusError", "fmi2SetDebugLogging: nCategories > 0 but categories is NULL");
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < n; i++)
+        if (!cats[i]) {
+            relay(r, r->name ? r->name : "?", fmi2Error, "logStatusError", "fmi2SetDebugLogging: a category is NULL");
+            return fmi2Error;
+        }
+    char **copy = n ? calloc(n, sizeof *copy) : NULL;
+    if (n && !copy)
+        return fmi2Error;
+    for (size_t i = 0; i < n; i++)
+        if (!(copy[i] = strdup(cats[i]))) {
+            while (i--)
+                free(copy[i]);
+            free(copy);
+            return fmi2Error;
+        }
+    free_cats(r);
+    r->cats = copy;
+    r->ncats = n;
+    r->debug = on == fmi2True;
+    return fmi2OK;
+}
+
 FWD(SetupExperiment, (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0, fmi2Boolean stopDef, fmi2Real t1),
-    (c, tolDef, tol, t0, stopDef, t1))
-FWD(EnterInitializationMode, (fmi2Component c), (c))
-FWD(ExitInitializationMode, (fmi2Component c), (c))
-FWD(Terminate, (fmi2Component c), (c))
-FWD(Reset, (fmi2Component c), (c))
-FWD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v))
-FWD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (c, vr, n, v))
-FWD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (c, vr, n, v))
-FWD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (c, vr, n, v))
-FWD(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (c, vr, n, v))
-FWD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (c, vr, n, v))
-FWD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (c, vr, n, v))
-FWD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (c, vr, n, v))
-FWD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FWD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))
-FWD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s))
-FWD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (c, s, size))
-FWD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (c, s, b, size))
-FWD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (c, b, size, s))
+    (r->inner, tolDef, tol, t0, stopDef, t1))
+FWD(EnterInitializationMode, (fmi2Component c), (r->inner))
+FWD(ExitInitializationMode, (fmi2Component c), (r->inner))
+FWD(Terminate, (fmi2Component c), (r->inner))
+FWD(Reset, (fmi2Component c), (r->inner))
+FWD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (r->inner, vr, n, v))
+FWD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (r->inner, vr, n, v))
+FWD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (r->inner, vr, n, v))
+FWD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (r->inner, vr, n, v))
+FWD(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (r->inner, vr, n, v))
+FWD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (r->inner, vr, n, v))
+FWD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (r->inner, vr, n, v))
+FWD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (r->inner, vr, n, v))
+FWD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
+FWD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (r->inner, s))
+FWD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
+FWD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (r->inner, s, size))
+FWD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (r->inner, s, b, size))
+FWD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (r->inner, b, size, s))
 FWD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
-                               size_t nz, const fmi2Real dv[], fmi2Real dz[]), (c, u, nu, z, nz, dv, dz))
+                               size_t nz, const fmi2Real dv[], fmi2Real dz[]), (r->inner, u, nu, z, nz, dv, dz))
 FWD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
-                              const fmi2Real v[]), (c, vr, n, order, v))
+                              const fmi2Real v[]), (r->inner, vr, n, order, v))
 FWD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
-                               fmi2Real v[]), (c, vr, n, order, v))
-FWD(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (c, t, h, noSetPrior))
-FWD(CancelStep, (fmi2Component c), (c))
-FWD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
-FWD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
-FWD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
-FWD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
-FWD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
+                               fmi2Real v[]), (r->inner, vr, n, order, v))
+FWD(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (r->inner, t, h, noSetPrior))
+FWD(CancelStep, (fmi2Component c), (r->inner))
+FWD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (r->inner, k, v))
+FWD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (r->inner, k, v))
+FWD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (r->inner, k, v))
+FWD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (r->inner, k, v))
+FWD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (r->inner, k, v))
