@@ -1,19 +1,23 @@
 """The built FMUs under a misbehaving host (fmpy's FMU2Slave by hand, in a subprocess each, so a
 crash fails the test instead of killing pytest): every call FMI 2.0 does not allow in the
 current state, every bad value reference, value and step is refused with one logged message
-naming the variable and the rule, never fmi2Fatal, and the instance is freed and the process
-exits cleanly afterwards.
+naming the variable and the rule and the status the standard gives it (fmi2Error; fmi2Discard
+for a step the model could not complete), never fmi2Fatal, and the instance is freed and the
+process exits cleanly afterwards.
 
-What the host gets back: the FMU logs each refusal with its status (fmi2Error, or fmi2Discard
-for a step the model could not complete). pythonfmu 0.7.0's binary itself returns fmi2OK from
-every call that does not raise and fmi2Discard from a doStep that returns False (see
-fmus/swarm_fmu_slave.py), so that is what the host gets today; `test_the_host_gets_the_logged_
-status` (strict xfail) turns green when the binary passes the logged status on.
+The status a call returns is the worst of what pythonfmu's binary returns and what the slave
+logged during the call: the native loader (fmus/loader/) passes it on. An FMU built without the
+loader (no C compiler) returns what pythonfmu 0.7.0's binary alone returns: fmi2OK from every
+call that does not raise, fmi2Discard from a doStep that returns False (see
+fmus/swarm_fmu_slave.py); the tests expect that for such a build.
 """
 import json
 import math
+import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -27,6 +31,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
     fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2StepFinishedTYPE, calloc, free
 
 folder, calls = sys.argv[1], json.loads(sys.argv[2])
+logging_on = not (len(sys.argv) > 3 and sys.argv[3] == "quiet")
 md = read_model_description(folder)
 vr = {v.name: v.valueReference for v in md.modelVariables}
 log = []
@@ -39,14 +44,15 @@ cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 cb.stepFinished = fmi2StepFinishedTYPE()
 fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
                 instanceName="probe")
-fmu.instantiate(callbacks=cb, loggingOn=True)
+fmu.instantiate(callbacks=cb, loggingOn=logging_on)
 refs = lambda names: [vr[n] if isinstance(n, str) else n for n in names]
 do = {"setup": lambda: fmu.setupExperiment(startTime=0.0), "enter": fmu.enterInitializationMode,
       "exit": fmu.exitInitializationMode, "terminate": fmu.terminate, "reset": fmu.reset,
       "doStep": lambda t, h: fmu.doStep(t, h),
       "getReal": lambda n: fmu.getReal(refs(n)), "setReal": lambda n, v: fmu.setReal(refs(n), v),
       "getInteger": lambda n: fmu.getInteger(refs(n)), "setInteger": lambda n, v: fmu.setInteger(refs(n), v),
-      "setBoolean": lambda n, v: fmu.setBoolean(refs(n), v), "setString": lambda n, v: fmu.setString(refs(n), v)}
+      "setBoolean": lambda n, v: fmu.setBoolean(refs(n), v), "setString": lambda n, v: fmu.setString(refs(n), v),
+      "debugLogging": lambda on, cats: fmu.setDebugLogging(on, cats)}
 out, fatal = [], False
 for name, *args in calls:
     args = [float(a) if isinstance(a, str) and a in ("nan", "inf", "-inf") else a for a in args]
@@ -72,9 +78,10 @@ class ExitCrash(AssertionError):
     """Every call and freeInstance went through, then the process died at exit."""
 
 
-def host(folder, calls, timeout=60):
-    """Run the calls in a fresh process; per call: status, value, the messages logged during it."""
-    proc = subprocess.run([sys.executable, "-c", DRIVER, str(folder), json.dumps(calls)],
+def host(folder, calls, timeout=60, quiet=False):
+    """Run the calls in a fresh process; per call: status, value, the messages logged during it.
+    quiet: instantiate with loggingOn=False."""
+    proc = subprocess.run([sys.executable, "-c", DRIVER, str(folder), json.dumps(calls)] + (["quiet"] if quiet else []),
                           capture_output=True, text=True, timeout=timeout)
     line = next((x for x in proc.stdout.splitlines() if x.startswith("RESULT ")), None)
     assert line, f"the host process died ({proc.returncode}) before freeing:\n{proc.stderr[-3000:]}"
@@ -85,20 +92,32 @@ def host(folder, calls, timeout=60):
     return result["calls"]
 
 
-def stock(call, logged):
-    """The status pythonfmu 0.7.0's binary returns for a call that logged `logged`."""
+def has_loader(folder) -> bool:
+    """The extracted FMU has the native loader (binaries/linux64/<model>_pythonfmu.so behind it)."""
+    return any((Path(folder) / "binaries" / "linux64").glob("*_pythonfmu.so"))
+
+
+BUILD = {"loader": True}      # set by the dirs fixture: the session's FMUs have the loader
+
+
+def returned(call, logged):
+    """The status the host gets for a call that logged `logged`: that status, through the loader;
+    without it, what pythonfmu 0.7.0's binary returns (OK, or Discard from a doStep)."""
+    if BUILD["loader"]:
+        return logged
     return (DISCARD if logged >= DISCARD else OK) if call == "doStep" else OK
 
 
 def assert_refused(result, *needles, status=ERROR):
-    """One message, with the refusal's status, naming each needle; the stock binary's status."""
+    """One message, with the refusal's status, naming each needle; that status returned."""
     messages = [m for s, m in result["log"]]
     assert len(result["log"]) == 1, f"{result['call']}: expected one message, got {messages}"
     logged, message = result["log"][0]
     assert logged == status, message
     for needle in needles:
         assert needle in message, f"{needle!r} not in {message!r}"
-    assert result["status"] == stock(result["call"], logged)
+    expected = returned(result["call"], logged)
+    assert result["status"] == expected, f"{result['call']} returned {result['status']}, not {expected}: {message}"
 
 
 def assert_ok(result):
@@ -113,6 +132,7 @@ S = ["sigma_BN[1]", "sigma_BN[2]", "sigma_BN[3]"]
 
 @pytest.fixture(scope="module")
 def dirs(fmu_dirs):
+    BUILD["loader"] = all(has_loader(d) for d in fmu_dirs[1].values())
     return fmu_dirs[1]
 
 
@@ -136,7 +156,7 @@ def dirs(fmu_dirs):
 def test_a_call_the_state_does_not_allow_is_refused(dirs, calls, needles):
     result = host(dirs["SatelliteDynamics"], calls)
     for r in result[:-1]:
-        assert r["status"] in (OK, DISCARD), r
+        assert_ok(r)
     assert_refused(result[-1], *needles)
 
 
@@ -245,11 +265,7 @@ def test_parameters_the_model_rejects_fail_initialization_by_name(dirs):
 @pytest.mark.parametrize("call,needles", [
     (["setBoolean", ["limit_torque"], [False]], ["fmi2SetBoolean", "limit_torque", "fixed parameter"]),
     (["setString", ["manifold"], ["lsm"]], ["fmi2SetString", "manifold", "fixed parameter"]),
-    pytest.param(["setReal", ["a"], [0.7]], ["fmi2SetReal", "a", "fixed parameter"], marks=pytest.mark.xfail(
-        raises=ExitCrash, strict=False, reason="known, not the state machine: AttitudeController set up, "
-        "initialized, then fmi2SetReal as the last call before fmi2FreeInstance dies at interpreter exit about half "
-        "the time ('corrupted double-linked list'), with or without this refusal (the slaves before the state "
-        "machine too), with or without the native loader; a getReal before freeing avoids it")),
+    (["setReal", ["a"], [0.7]], ["fmi2SetReal", "a", "fixed parameter"]),
 ])
 def test_the_controller_refuses_its_parameters_after_initialization(dirs, call, needles):
     result = host(dirs["AttitudeController"], STEPPING + [call])
@@ -275,11 +291,62 @@ def test_a_well_behaved_host_sees_no_message(dirs):
             assert_ok(r)
 
 
-@pytest.mark.xfail(strict=True, reason="pythonfmu 0.7.0's binary returns fmi2OK from every call that does not "
-                                       "raise: the logged fmi2Error reaches the host only through the logger until "
-                                       "the native loader passes the logged status on (fmus/swarm_fmu_slave.py)")
 def test_the_host_gets_the_logged_status(dirs):
+    if not BUILD["loader"]:
+        pytest.skip("built without the native loader (no C compiler): pythonfmu's binary alone returns fmi2OK")
     result = host(dirs["SatelliteDynamics"], [["getReal", S], ["reset"], *STEPPING, ["setReal", ["J[1]"], [2.0]],
                                               ["reset"], *STEPPING, ["doStep", 0.0, -1.0]])
     for r in (result[0], result[5], result[-1]):
         assert r["status"] == r["log"][0][0] == ERROR, r
+
+
+def test_with_logging_off_errors_are_still_logged_and_returned_debug_messages_are_not(dirs):
+    # FMI 2.0: loggingOn switches debug logging; a call returning fmi2Warning or worse has logged why
+    result = host(dirs["SatelliteDynamics"], STEPPING + [["setReal", ["sigma_BN[1]"], [0.3]]], quiet=True)
+    for r in result[:-1]:
+        assert_ok(r)
+    assert_refused(result[-1], "sigma_BN[1]", "is an output")
+
+
+def test_debug_logging_can_be_switched_and_filtered_by_category(dirs):
+    result = host(dirs["SatelliteDynamics"], [["debugLogging", False, []], *STEPPING,
+                                              ["debugLogging", True, ["logStatusOk"]], ["doStep", 0.0, -1.0]])
+    for r in result[:-1]:
+        assert_ok(r)
+    assert_refused(result[-1], "fmi2DoStep", "communicationStepSize")
+
+
+# ---- exit: pythonfmu 0.7.0's binary destroys its PyState twice at process exit ------------------
+CRASHING = STEPPING + [["setReal", ["a"], [0.7]]]      # the reported sequence: setReal last, then free
+
+
+def test_the_reported_exit_crash_sequence_never_aborts(dirs, tmp_path):
+    """30 processes: setup, initialize, setReal last, free, exit. The abort depends on the heap layout
+    (paths, arguments, environment), so the FMU folder is copied to paths of 30 lengths."""
+    if not BUILD["loader"]:
+        pytest.skip("built without the native loader: the compensation is in the loader")
+    crashes = []
+    for i in range(30):
+        folder = tmp_path / ("p" * (1 + 2 * i)) / "AttitudeController"
+        shutil.copytree(dirs["AttitudeController"], folder)
+        try:
+            result = host(folder, CRASHING)
+        except ExitCrash as e:
+            crashes.append(f"{len(str(folder))}: {e}")
+            continue
+        assert_refused(result[-1], "fmi2SetReal", "a", "fixed parameter")
+    assert not crashes, f"{len(crashes)} of 30 processes aborted at exit:\n" + "\n".join(crashes[:3])
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+@pytest.mark.parametrize("calls", [CRASHING, STEPPING + [["getReal", ["torque_B[1]"]]]], ids=["setReal-last", "getReal-last"])
+def test_no_memory_error_in_the_fmu_binaries_at_exit(dirs, calls, folder=None):
+    """Deterministic where the abort is not: under valgrind, nothing in the FMU's binaries (the loader,
+    pythonfmu's) reads or frees freed memory, at exit included (pythonfmu's PyState destroyed twice)."""
+    folder = Path(folder or dirs["AttitudeController"])
+    proc = subprocess.run(["valgrind", "--error-limit=no", "--num-callers=30", sys.executable, "-c", DRIVER,
+                           str(folder), json.dumps(calls)], capture_output=True, text=True, timeout=600)
+    assert "RESULT " in proc.stdout, proc.stderr[-3000:]
+    ours = ("_pythonfmu.so", "binaries/linux64/AttitudeController.so", "finalizePythonInterpreter")
+    errors = [e for e in re.split(r"\n==\d+== \n", proc.stderr) if ("Invalid" in e or "free'd" in e) and any(o in e for o in ours)]
+    assert not errors, "\n".join(errors[:2])[-4000:]
