@@ -34,6 +34,11 @@ from .summary import Summary
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = exits.OK, exits.FAILED, exits.USAGE
 
 
+class SchedulerLost(RuntimeError):
+    """The connection to the Dask scheduler was lost during the sweep: the runs not finished
+    went with it (no row); the finished runs are kept, as after Ctrl-C. Exit 1."""
+
+
 class _Terminated(BaseException):
     """SIGTERM; a BaseException so that no run mistakes it for its own failure."""
 
@@ -149,7 +154,7 @@ def run_sweep(scenario, args) -> int:
     previous = signal.signal(signal.SIGTERM, raise_(_Terminated))
     previous_int = signal.getsignal(signal.SIGINT)
     progress = None
-    code = EXIT_OK
+    code, lost_scheduler = EXIT_OK, None
     t0 = time.perf_counter()
     try:
         from .progress import Progress
@@ -174,15 +179,18 @@ def run_sweep(scenario, args) -> int:
                     run_one(task, deliver=lambda row, k=task["index"]: _deliver_local(row, k, done, output), stop=stop)
     except Interrupted as e:
         code = 130 if e.signum == signal.SIGINT else 143
+    except SchedulerLost as e:
+        code, lost_scheduler = EXIT_FAILED, str(e)
     except KeyboardInterrupt:
         code = 130
     except _Terminated:
         code = 143
     finally:
         try:
-            if session is not None:
-                from .dask import stop as stop_dask
-                stop_dask(session.client, session.cluster)
+            if session is not None:         # quietly: a lost scheduler is said once, below
+                from .dask import quiet_logs, stop as stop_dask
+                with quiet_logs():
+                    stop_dask(session.client, session.cluster)
         finally:
             if code != EXIT_OK:      # runs cut off in a worker that was shut down: no log to keep
                 output.clean_parts()
@@ -195,6 +203,10 @@ def run_sweep(scenario, args) -> int:
                 print(f"swarm-run: run {k}: {summary.rows[k]['error']}", file=sys.stderr)
             files = summary.write(final=True)
     wall = time.perf_counter() - t0
+    if lost_scheduler is not None:
+        print(f"swarm-run: {lost_scheduler} after {len(summary.rows)} of {len(tasks)} runs; the others were not"
+              f" made; finished runs kept in {output}, table: {files[0] if files else 'none'}", file=sys.stderr)
+        return code
     if code != EXIT_OK:
         print(f"swarm-run: sweep interrupted after {len(summary.rows)} of {len(tasks)} runs; "
               f"finished runs kept in {output}, table: {files[0] if files else 'none'}", file=sys.stderr)

@@ -16,15 +16,17 @@ existing scheduler whose workers share no file system with this client.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import secrets
+from concurrent.futures import CancelledError
 import signal
 import time
 from dataclasses import dataclass
 
 from distributed import WorkerPlugin
 
-from . import ship
+from . import SchedulerLost, ship
 
 RESEND = 2                 #: times a run whose log did not arrive is made again
 POLL_S = 0.05              #: how often the client looks for finished runs
@@ -92,6 +94,18 @@ def start(address=None, workers=2):
             signal.signal(signal.SIGINT, previous)
         client = Client(cluster, set_as_default=False)
     return client, cluster, time.perf_counter() - t0
+
+
+@contextlib.contextmanager
+def quiet_logs():
+    """No log record below CRITICAL while the bar is up: what goes wrong (a worker that left, the
+    scheduler lost) is said once, above the bar, by the sweep itself."""
+    previous = logging.root.manager.disable
+    logging.disable(logging.ERROR)
+    try:
+        yield
+    finally:
+        logging.disable(previous)
 
 
 def stop(client, cluster):
@@ -229,7 +243,12 @@ def run_on_dask(tasks, done, address=None, workers=2, *, session: Session | None
             return
         try:
             row = fut.result()
-        except Exception as exc:            # KilledWorker: the process running it died
+        except Exception as exc:
+            if isinstance(exc, CancelledError) or client.status != "running":
+                # not cancelled by us: the scheduler went away with it
+                futures[fut.key], live[fut.key] = (index, attempt), fut
+                raise SchedulerLost(f"lost the connection to the Dask scheduler at {session.address}") from None
+            # KilledWorker: the process running it died (allowed-failures times)
             row = {"status": "crashed", "error": f"the worker process died or failed: {exc!r}"}
         fut.release()
         info = row.pop("log", None)
@@ -249,6 +268,8 @@ def run_on_dask(tasks, done, address=None, workers=2, *, session: Session | None
         delivered.add(index)
         done(row, size)
 
+    quiet = quiet_logs()                      # Dask's own log lines would break the bar
+    quiet.__enter__()
     try:
         if shipment is not None:
             client.register_plugin(Shipment(shipment), name=plugin)
@@ -267,17 +288,26 @@ def run_on_dask(tasks, done, address=None, workers=2, *, session: Session | None
                 time.sleep(POLL_S)
             if watch is not None:
                 watch.poll()
+    except SchedulerLost:
+        raise
     except BaseException:
         stopping = True
         with deferred_signals():              # interrupted: keep the rows of runs already done
             for fut in list(live.values()):
                 if fut.status == "finished" and fut.key in futures:
-                    deliver(fut)
-            client.cancel(list(live.values()))
+                    try:
+                        deliver(fut)
+                    except SchedulerLost:
+                        break
+            try:
+                client.cancel(list(live.values()))
+            except Exception:
+                pass
         raise
     finally:
+        quiet.__exit__(None, None, None)
         try:
-            if shipment is not None:
+            if shipment is not None and client.status == "running":
                 client.run(ship.drop_held, prefix=token, on_error="ignore")
                 client.unregister_worker_plugin(plugin)
         except Exception:

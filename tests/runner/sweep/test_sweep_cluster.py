@@ -297,3 +297,27 @@ def test_an_unreachable_scheduler_is_a_message(work):
     assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err and "nothing was run" in err
     assert "Traceback" not in err
     assert not (work / "out").exists()
+
+
+def test_a_scheduler_lost_mid_sweep_keeps_the_finished_runs(work, tmp_path):
+    (tmp_path / "own").mkdir()
+    own = Cluster(tmp_path / "own")
+    try:
+        own.start_worker()
+        own.wait_workers(1)
+        out_dir = work / "out" / "montecarlo"
+        p = swarm_run(work, "--scheduler", own.address, "--set", "sweep.runs=20", "--set", "simulation.t_end=5")
+        err = Lines(p.stderr)
+        t0 = time.time()
+        while len(list(out_dir.glob("run-*.mcap"))) < 2:
+            assert time.time() - t0 < 90 and p.poll() is None, err.text()
+            time.sleep(0.05)
+        _kill(own.procs[0])                                       # the scheduler goes
+        rc, _, text = finish(p, err=err)
+    finally:
+        own.close()
+    assert rc == 1 and "Traceback" not in text and "ERROR" not in text, text
+    assert f"lost the connection to the Dask scheduler at {own.address} after" in text
+    df = pd.read_csv(out_dir / "summary.csv", keep_default_na=False)
+    assert 2 <= len(df) < 20 and (df["status"] == "ok").all(), (df[["index", "status", "error"]], text)
+    assert sorted(x.name for x in out_dir.glob("run-*.mcap")) == sorted(df["mcap"])
