@@ -13,7 +13,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-FMUS = ("AttitudeReference", "SatelliteDynamics", "AttitudeController")
+FMUS = ("AttitudeReference", "SatelliteDynamics", "AttitudeController", "ReactionWheels")
 TYPES = ("Real", "Integer", "Boolean", "String")
 
 

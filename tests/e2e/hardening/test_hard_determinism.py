@@ -42,7 +42,7 @@ def test_same_scenario_and_seed_give_identical_messages_and_files(paper, fmu_dir
 
     d = swarm_run(paper, tmp_path / "d.mcap", "--engine", "direct")
     assert messages(d) == ma                             # the engines agree bit for bit
-    assert read_metadata(d)["swarm_fmu"] == {**meta["swarm_fmu"], "engine": "direct", "fmus": "{}"}   # no FMU
+    assert read_metadata(d)["swarm_fmu"] == {**meta["swarm_fmu"], "engine": "direct", "fmus": {}}   # no FMU
 
 
 def test_random_faults_are_reproducible_from_the_seed(paper, fmu_dir, tmp_path):

@@ -52,7 +52,7 @@ def test_failing_fmu_is_named_with_time_and_log_and_the_rest_is_cleaned_up(
     np.testing.assert_allclose(t, np.arange(51) * 0.01, rtol=0, atol=1e-12)   # every step up to t = 0.5
     assert all(len(frames[f"/sat/sat{i}/state"]) == 51 for i in range(1, 5)) and len(frames["/tf"]) == 5 * 51
     status_md = read_metadata(failed)["swarm_fmu_status"]
-    assert status_md["status"] == "failed" and status_md["steps"] == "51" and status_md["t_last_ns"] == "500000000"
+    assert status_md["status"] == "failed" and status_md["steps"] == 51 and status_md["t_last_ns"] == 500_000_000
     assert "FMU instance 'probe' failed" in status_md["message"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["probe.failed.mcap", "probe.mcap"]   # no .part left
 

@@ -79,7 +79,7 @@ def test_set_overrides_reach_generated_satellites(gen):
 @pytest.mark.parametrize("text,path,message", [
     ("generate: {count: 0}", "satellites.generate.count", "out of range"),
     ("generate: {count: 1001}", "satellites.generate.count", "too many"),
-    ("generate: {count: 2, name: 'x{j}'}", "satellites.generate.name", "cannot format"),
+    ("generate: {count: 2, name: 'x{j}'}", "satellites.generate.name", "is not allowed in a name pattern"),
     ("generate: {count: 2, name: 'same'}", "satellites.same.name", "duplicate satellite name"),
     ("generate: {count: 2, J1: 3}", "satellites.generate.J1", "unknown key"),
     ("generate: {count: 2, omega0: {uniform: [1, 0]}}", "satellites.generate.omega0.uniform", "low > high"),
