@@ -81,6 +81,14 @@ def shipped(tasks, shipment: dict, how: dict) -> list[dict]:
             for t in tasks]
 
 
+def _fmu_files(scenario) -> bool:
+    """True if the scenario names FMU files of its own (not only built-in models)."""
+    entries = [*getattr(scenario, "fmus", {}).values(),
+               *(e for sat in scenario.satellites for e in getattr(sat, "fmus", {}).values()),
+               *(c.entry for c in getattr(scenario, "components", ()))]
+    return any(not getattr(e, "builtin", True) for e in entries)
+
+
 def _output(scenario, args):
     """The sweep's Output, resolved here (absolute folder, or URL) before anything is sent."""
     from .output import output_for, is_url
@@ -114,9 +122,13 @@ def run_sweep(scenario, args) -> int:
         return _usage(f"cannot use the output {args.output or scenario.sweep.output!r}: {exc}")
     n_tasks = len(plans)
     use_dask = bool(args.scheduler) or (workers > 0 and n_tasks > 1)
-    if use_dask and getattr(scenario, "uses_own_fmus", False):
-        return _usage("a sweep with its own FMUs (fmus: / components:) cannot run on Dask yet: its FMU"
-                      " files are not shipped to the workers; use --workers 0")
+    # a scenario's own FMUs (fmus: / components:) are files named in it, not shipped yet: such a
+    # sweep runs only where the workers share this machine's files (a LocalCluster, as before)
+    own_fmus = use_dask and _fmu_files(scenario)
+    if own_fmus and (args.scheduler or output.url is not None):
+        return _usage("a sweep with its own FMUs (fmus: / components:) cannot run on a Dask cluster or"
+                      " to a URL yet: those FMU files are not shipped to the workers; use --workers N"
+                      " (a LocalCluster on this machine) or --workers 0")
     fmu_paths = None
     if args.engine == "fmu":
         from swarm_fmu_fmus.build import ensure_built
@@ -129,9 +141,10 @@ def run_sweep(scenario, args) -> int:
         inline_max, chunk = ship.log_limits()
         how = ({"mode": "fsspec", "url": output.url} if output.url is not None
                else {"mode": "return", "inline_max": inline_max})
-        shipment = {"fmus": ship.pack_fmus(fmu_paths) if fmu_paths else None,
-                    "scenario": ship.pack_scenario(scenario)}
-        tasks = shipped(tasks, shipment, how)
+        if not own_fmus:
+            shipment = {"fmus": ship.pack_fmus(fmu_paths) if fmu_paths else None,
+                        "scenario": ship.pack_scenario(scenario)}
+            tasks = shipped(tasks, shipment, how)
         try:
             session = connect(args.scheduler, workers)
         except Unreachable as exc:
@@ -168,7 +181,8 @@ def run_sweep(scenario, args) -> int:
         if session is not None:
             from .dask import run_on_dask
             progress.write(f"dask: {session.label}" + (f" started in {session.startup:.2f} s" if session.cluster
-                                                      else "") + f"; logs come back to {output}", info=True)
+                                                      else "") + (f"; logs come back to {output}" if shipment is not None
+                              else f"; logs written in place, in {output}"), info=True)
             run_on_dask(tasks, done, session=session, progress=progress, output=output, shipment=shipment)
         else:                  # in this process: signals only set a flag, seen at step boundaries
             from .worker import run_one
