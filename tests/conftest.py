@@ -10,3 +10,21 @@ def fmu_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus_built")
     ensure_built(out)
     return out
+
+
+@pytest.fixture(scope="session")
+def build_pythonfmu(tmp_path_factory):
+    """build_pythonfmu(script) -> the .fmu that plain `pythonfmu build` makes of script (a user's
+    own FMU, built apart from this project), once per script per session."""
+    import subprocess
+    import sys
+    cache = {}
+
+    def build(script):
+        if script not in cache:
+            out = tmp_path_factory.mktemp("pythonfmu")
+            subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out)],
+                           check=True, cwd=out, stdout=subprocess.DEVNULL)
+            cache[script] = next(out.glob("*.fmu"))
+        return cache[script]
+    return build

@@ -1,8 +1,6 @@
 """A user's own FMU fills a role: a rigid body with its own variable names, built apart from this
 project (plain pythonfmu, numpy; tests/runner/data/own_rigid_body.py), through `fmus.dynamics`
 with a `map`, for every satellite and for one; without the map it is refused before anything runs."""
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,11 +15,8 @@ SHORT = ["--set", "simulation.t_end=10", "--set", "simulation.log_every=1"]
 
 
 @pytest.fixture(scope="module")
-def own_fmu(tmp_path_factory):
-    out = tmp_path_factory.mktemp("own_fmu")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(HERE / "data" / "own_rigid_body.py"),
-                    "-d", str(out)], check=True, cwd=out, stdout=subprocess.DEVNULL)
-    return out / "MyRigidBody.fmu"
+def own_fmu(build_pythonfmu):
+    return build_pythonfmu(HERE / "data" / "own_rigid_body.py")
 
 
 def swarm_run(*args):
@@ -106,11 +101,8 @@ def test_a_native_c_dynamics_fmu_fills_the_role_with_the_same_result(native_fmu,
 
 
 @pytest.fixture(scope="module")
-def own_controller(tmp_path_factory):
-    out = tmp_path_factory.mktemp("own_ctl")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(HERE / "data" / "own_controller.py"),
-                    "-d", str(out)], check=True, cwd=out, stdout=subprocess.DEVNULL)
-    return out / "MyController.fmu"
+def own_controller(build_pythonfmu):
+    return build_pythonfmu(HERE / "data" / "own_controller.py")
 
 
 def test_a_controller_whose_s_depends_on_the_coordination_inputs_needs_accept_lag(own_controller, builtin,

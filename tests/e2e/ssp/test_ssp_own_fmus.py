@@ -1,8 +1,6 @@
 """The SSP export with a user's own FMU in a role: the archive holds it under a name of its own,
 its connectors and parameters in the FMU's own names, and our master over the archive gives the
 same motion as over the archive of the built-in FMUs."""
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +16,8 @@ V3 = lambda n: [f"{n}[{k}]" for k in (1, 2, 3)]
 
 
 @pytest.fixture(scope="module")
-def own_fmu(tmp_path_factory):
-    out = tmp_path_factory.mktemp("own_fmu")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f",
-                    str(ROOT / "tests" / "runner" / "data" / "own_rigid_body.py"), "-d", str(out)],
-                   check=True, cwd=out, stdout=subprocess.DEVNULL)
-    return out / "MyRigidBody.fmu"
+def own_fmu(build_pythonfmu):
+    return build_pythonfmu(ROOT / "tests" / "runner" / "data" / "own_rigid_body.py")
 
 
 def test_an_own_dynamics_fmu_exports_and_runs_like_the_builtin(own_fmu, fmu_dir, tmp_path):
