@@ -120,3 +120,23 @@ def test_a_controller_whose_s_depends_on_the_coordination_inputs_needs_accept_la
     # the two agree (the lag is only in what the master may assume, not in this FMU's values)
     for k in own:
         assert np.max(np.abs(own[k] - builtin[k])) <= 1e-9, k
+
+
+def test_every_interface_problem_at_once_at_the_entry_position(own_fmu, fmu_dir, tmp_path, capsys):
+    """Wrong causalities (an input mapped to an output and back), a vector mapped to a name the
+    FMU lacks, an unknown extra parameter: each one problem, all in one run, exit 2."""
+    scen = tmp_path / "bad.yaml"
+    scen.write_text(f"extends: {PAPER}\nname: bad\nfmus:\n  dynamics:\n    fmu: {own_fmu}\n"
+                    "    map: {torque_B: mrp, sigma_BN: tau, omega_BN_B: spin, J: inertia, sigma0: mrp0,"
+                    " omega0: rate0, disturbance_B: dist, substeps: n_sub}\n"
+                    "    parameters: {no_such_thing: 1.0}\n")
+    code = swarm_run(scen, "-o", tmp_path / "x.mcap", "--fmu-dir", fmu_dir, "-q")
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = [l for l in err.splitlines() if l.startswith(str(scen))]
+    assert any("'mrp[1]'" in l and "is output" in l and "needs input" in l for l in lines)
+    assert any("'tau[1]'" in l and "is input" in l and "needs output" in l for l in lines)
+    assert any("'spin[1..3]'" in l for l in lines)
+    assert any("no_such_thing" in l for l in lines)
+    assert all(":5:" in l or ":6:" in l or ":7:" in l for l in lines)       # at the entry's lines
+    assert not (tmp_path / "x.mcap").exists()
