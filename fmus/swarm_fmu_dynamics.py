@@ -13,11 +13,10 @@ try:                                   # inside the .fmu: a top-level module in 
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
     from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
 
-import math
 
 from pythonfmu.enums import Fmi2Status
 
-from swarm_fmu.core import rigid_body
+from swarm_fmu.core import actuator, rigid_body
 from swarm_fmu.core.inertia import inertia_problems
 from swarm_fmu.core.mrp import short
 
@@ -82,14 +81,9 @@ class SatelliteDynamics(SwarmSlave):
         self.put(self.vr_applied, self.applied(self.t_next))
 
     def applied(self, t):
-        """The torque the actuators apply over a step starting at t."""
-        r = self.r
-        if t >= r[self.vr_fail]:
-            return self.vec(self.vr_stuck)
-        u, b = self.vr_u, self.vr_bias
-        if self.biased:
-            return (r[u] + r[b], r[u + 1] + r[b + 1], r[u + 2] + r[b + 2])
-        return (r[u], r[u + 1], r[u + 2])
+        """The torque the actuators apply over a step starting at t (core.actuator.applied)."""
+        r, u, b, s = self.r, self.vr_u, self.vr_bias, self.vr_stuck
+        return actuator.applied(r[u:u + 3], t, r[self.vr_fail], r[s:s + 3], r[b:b + 3])
 
     def set_real(self, vrs, values):
         if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
@@ -108,7 +102,7 @@ class SatelliteDynamics(SwarmSlave):
                                                           h, self.substeps)
         self.shadow_switches += sw
         sig, om = self.sigma, self.omega
-        if not math.isfinite(sig[0] + sig[1] + sig[2] + om[0] + om[1] + om[2]):
+        if not rigid_body.finite(sig, om):
             self.log(f"{self.instance_name}: fmi2DoStep: sigma_BN, omega_BN_B: the state became non-finite in the "
                      f"step from t={t!r} s (sigma={sig}, omega={om}); the motion diverged", Fmi2Status.discard)
             return False

@@ -4,9 +4,8 @@ It mirrors the FMUs call for call (the same core functions, in the same order, o
 floats), so the two engines agree to rounding, and the ratio between them measures the cost
 of FMI.
 """
-import math
 
-from swarm_fmu.core import rigid_body, reference, control
+from swarm_fmu.core import actuator, rigid_body, reference, control
 from swarm_fmu.core.mrp import short
 from swarm_fmu.core.sliding import Manifold
 from swarm_fmu.scenario.faults import fail_time_parameter
@@ -59,14 +58,10 @@ class DirectPlant:
             self.out.append(list(u_cmd) + list(u) + list(tr.sigma_e) + list(tr.omega_e) + [tr.theta_deg])
         if not self.any_actuator:
             return
-        for o, act in zip(self.out, self.actuators):   # SatelliteDynamics.applied: what it outputs and applies
-            if act is None:
-                continue
-            fail, stuck, b, biased = act
-            if self.t >= fail:
-                o[TORQUE] = stuck
-            elif biased:
-                o[TORQUE] = (o[3] + b[0], o[4] + b[1], o[5] + b[2])
+        for o, act in zip(self.out, self.actuators):   # what SatelliteDynamics outputs and applies
+            if act is not None:
+                fail, stuck, b, _ = act
+                o[TORQUE] = actuator.applied(o[TORQUE], self.t, fail, stuck, b)
 
     def advance(self, t, h):
         self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)
@@ -75,7 +70,7 @@ class DirectPlant:
         for name, body, (s, w), d, o in zip(self.names, self.bodies, self.state, self.dist, self.out):
             torque = (o[3] + d[0], o[4] + d[1], o[5] + d[2])
             s, w, _ = rigid_body.propagate(body, s, w, torque, h, self.substeps)
-            if not math.isfinite(s[0] + s[1] + s[2] + w[0] + w[1] + w[2]):
+            if not rigid_body.finite(s, w):
                 raise FmuError(f"{name}.dynamics", "the direct step", 3, t,
                                [f"the state became non-finite in the step from t={t!r} s; the motion diverged"])
             new.append((s, w))

@@ -7,6 +7,7 @@ The torque u + d is held constant over a step (sampled-data control). After ever
 substep the MRP is switched to its shadow set when |sigma| > 1 (Schaub & Junkins), so the
 parameters stay bounded and away from the 360 deg singularity.
 """
+import math
 from typing import NamedTuple
 
 from .linalg3 import Mat3, Vec3, inverse, matvec, dot, transpose
@@ -84,6 +85,11 @@ def propagate(body: Body, sigma, omega, torque, h: float, substeps: int = 1):
         sigma, sw = switch_to_shadow(sigma)
         switches += sw
     return sigma, omega, switches
+
+
+def finite(sigma, omega) -> bool:
+    """False once the motion diverged (a non-finite attitude or rate): both engines stop there."""
+    return math.isfinite(sigma[0] + sigma[1] + sigma[2] + omega[0] + omega[1] + omega[2])
 
 
 def kinetic_energy(body: Body, omega) -> float:
