@@ -14,12 +14,13 @@ from typing import Mapping
 
 import numpy as np
 
+from ..core.sliding import KINDS
 from .expressions import Expression
 
 Vector3 = tuple[float, float, float]
 Matrix3 = tuple[Vector3, Vector3, Vector3]
 
-MANIFOLDS = ("fsm", "lsm", "tsm")
+MANIFOLDS = KINDS                    #: the sliding manifolds (core.sliding)
 #: the top-level keys of a scenario file
 TOP_KEYS = ("name", "description", "extends", "satellite_defaults", "satellites", "controller",
             "reference", "network", "simulation", "output", "faults", "sweep", "fmus", "components")
