@@ -1,0 +1,179 @@
+"""pythonfmu's per-call floor, and the FMI calls the FMU engine makes per satellite-step.
+
+The floor: an empty pythonfmu FMU (plain `pythonfmu build` of a slave with 6 real inputs and
+6 real outputs whose doStep does nothing), driven through the same runner/fmi.py readers,
+writers and stepper as the FMU engine: µs per fmi2GetReal (6 values), fmi2SetReal (6 values)
+and fmi2DoStep. The engine: every get/set/doStep of FmuPlant on scenarios/paper.yaml counted
+for one step, and its per-step cost over the direct engine's, in µs per call.
+
+Run: .venv/bin/python benchmarks/bench_fmi_floor.py [--repeats 5]
+"""
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "scenarios" / "paper.yaml"
+
+EMPTY = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class EmptySlave(Fmi2Slave):
+    """Six real inputs, six real outputs, a doStep that does nothing."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for i in range(6):
+            setattr(self, f"u{i}", 0.0)
+            setattr(self, f"y{i}", 0.0)
+            self.register_variable(Real(f"u{i}", causality=Fmi2Causality.input))
+            self.register_variable(Real(f"y{i}", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def build_empty(out: Path) -> Path:
+    script = out / "EmptySlave.py"
+    script.write_text(EMPTY)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out)],
+                   check=True, cwd=out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return next(out.glob("*.fmu"))
+
+
+def floor(repeats=5, n=20000):
+    """µs per call of the empty FMU: {"get": .., "set": .., "doStep": .., "mean": ..}."""
+    from fmpy import extract
+    from swarm_fmu_runner.fmi import Fmu, Instance
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        fmu = Fmu(extract(str(build_empty(tmp)), str(tmp / "x")))
+        inst = Instance(fmu, "empty")
+        inst.setup(0.0)
+        inst.exit_initialization()
+        read = inst.real_reader([f"y{i}" for i in range(6)])
+        write = inst.real_writer([f"u{i}" for i in range(6)])
+        step = inst.stepper()
+        vals = [0.1] * 6
+        res = {}
+        for name, fn in (("get", read), ("set", lambda: write(vals)), ("doStep", lambda: step(0.0, 0.01))):
+            samples = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                for _ in range(n):
+                    fn()
+                samples.append((time.perf_counter() - t0) / n * 1e6)
+            res[name] = statistics.median(samples)
+        inst.terminate_and_free()
+    return res
+
+
+def calls_per_step(scenario_path=PAPER):
+    """(calls per step by kind, satellites) of the FMU engine on one step of the scenario."""
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner import fmi
+    sc = load_scenario(scenario_path, ["simulation.t_end=0.02"])
+    counts = {"get": 0, "set": 0, "doStep": 0}
+    orig = (fmi.Instance.real_reader, fmi.Instance.real_writer, fmi.Instance.stepper)
+
+    def counted(kind, make):
+        def wrapper(self, *a):
+            fn = make(self, *a)
+
+            def call(*b):
+                counts[kind] += 1
+                return fn(*b)
+            return call
+        return wrapper
+    fmi.Instance.real_reader = counted("get", orig[0])
+    fmi.Instance.real_writer = counted("set", orig[1])
+    fmi.Instance.stepper = counted("doStep", orig[2])
+    try:
+        plant = make_plant(sc, "fmu")
+    finally:
+        fmi.Instance.real_reader, fmi.Instance.real_writer, fmi.Instance.stepper = orig
+    net = make_network(sc)
+    s = plant.sliding(0.0)
+    net.push(0, s)
+    plant.actuate(net.coordination_rows(0))
+    plant.advance(0.0, sc.simulation.h)
+    plant.close()
+    return counts, len(sc.satellites)
+
+
+def loop_per_step(engine, repeats, t_end=10.0):
+    """Median µs per step of the master loop, no sinks, on the paper scenario."""
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.master import run
+    sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
+    samples = []
+    for _ in range(repeats):
+        plant, net = make_plant(sc, engine), make_network(sc)
+        t0 = time.perf_counter()
+        run(sc, plant, net, [])
+        samples.append((time.perf_counter() - t0) / sc.simulation.n_steps * 1e6)
+        plant.close()
+    return statistics.median(samples)
+
+
+def floor_subprocess(repeats):
+    """floor() in a fresh process: a plain pythonfmu FMU puts its resources on this process's
+    sys.path (it runs in the same interpreter), which must not leak into the project's build."""
+    import json
+    out = subprocess.run([sys.executable, __file__, "--floor-only", "--repeats", str(repeats)],
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def measure(repeats=5):
+    fl = floor_subprocess(repeats)
+    counts, n_sats = calls_per_step()
+    fmu, direct = [], []
+    for _ in range(repeats):                                  # interleaved A/B
+        fmu.append(loop_per_step("fmu", 1))
+        direct.append(loop_per_step("direct", 1))
+    fmu, direct = statistics.median(fmu), statistics.median(direct)
+    calls = sum(counts.values())
+    floor_step = sum(counts[k] * fl[k] for k in counts)
+    return {"floor": fl, "counts": counts, "n_sats": n_sats, "calls": calls, "fmu_us": fmu,
+            "direct_us": direct, "floor_step_us": floor_step,
+            "per_call_us": (fmu - direct) / calls}
+
+
+def report(m):
+    fl, c, n = m["floor"], m["counts"], m["n_sats"]
+    print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['get']:.2f} µs, set {fl['set']:.2f} µs, "
+          f"doStep {fl['doStep']:.2f} µs")
+    print(f"FMU engine, paper.yaml: {m['calls']} FMI calls per step = {m['calls'] / n:.2f} per satellite-step "
+          f"(get {c['get']}, set {c['set']}, doStep {c['doStep']})")
+    print(f"  master loop (no sinks): FMU {m['fmu_us']:.0f} µs/step, direct {m['direct_us']:.0f} µs/step; "
+          f"FMI adds {m['fmu_us'] - m['direct_us']:.0f} µs = {m['per_call_us']:.2f} µs per call; "
+          f"floor x calls = {m['floor_step_us']:.0f} µs "
+          f"({(m['fmu_us'] - m['direct_us']) / m['floor_step_us']:.2f}x the floor; target <= 1.10x)")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--floor-only", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.floor_only:
+        import json
+        print(json.dumps(floor(args.repeats)))
+        return 0
+    report(measure(args.repeats))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

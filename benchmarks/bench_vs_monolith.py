@@ -1,0 +1,161 @@
+"""Issue 15's table in one invocation: swarm-run against an independent monolithic numpy
+implementation of the same model (benchmarks/monolith.py, vectorised over satellites), the FMU
+engine against pythonfmu's call floor, the ring's scaling in N, and the MCAP logging share.
+
+First it checks the monolith against the direct engine (<= 1e-9 on the paper's first 5 s; an
+assertion). Then, interleaved and repeated (medians):
+  * whole process, scenarios/paper.yaml, 100 s at h = 0.01 s: `swarm-run` (FMU engine, MCAP
+    written), `swarm-run --engine direct`, and `benchmarks/monolith.py` (numpy, no log);
+  * the master loop without sinks, FMU vs direct engine, against the floor x the calls it makes
+    (benchmarks/bench_fmi_floor.py);
+  * ring (scenarios/ring-64.yaml, satellites.generate.count = N), FMU engine, the master loop
+    with the sinks swarm-run uses, wall per simulated second, N = 4, 64, 256;
+  * the MCAP share: the paper's master loop (FMU engine) with and without the MCAP sink.
+
+Run: .venv/bin/python benchmarks/bench_vs_monolith.py [--repeats 3] [--quick]
+"""
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+PAPER = ROOT / "scenarios" / "paper.yaml"
+sys.path.insert(0, str(HERE))
+
+import bench_fmi_floor  # noqa: E402
+import bench_scaling  # noqa: E402
+import monolith  # noqa: E402
+
+
+def check_monolith(t_end=5.0, tol=1e-9):
+    """max |monolith - direct engine| over sigma and omega of every satellite, every step."""
+    import numpy as np
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.master import run
+    sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
+    rows = []
+    plant = make_plant(sc, "direct")
+    run(sc, plant, make_network(sc), [lambda k, t, p, n, s: rows.append([v for x in p.x for v in x])])
+    direct = np.array(rows).reshape(len(rows), len(sc.satellites), 6)
+    _, s, w = monolith.simulate(sc, network="paper")
+    err = float(np.max(np.abs(np.concatenate([s, w], axis=2) - direct)))
+    assert err <= tol, f"monolith and direct engine differ by {err:.3g} over {t_end} s (> {tol:g})"
+    return err
+
+
+def wall(cmd):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def whole_process(repeats, tmp):
+    run = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(PAPER), "-q"]
+    cmds = {"fmu": run + ["-o", str(Path(tmp) / "f.mcap")],
+            "direct": run + ["--engine", "direct", "-o", str(Path(tmp) / "d.mcap")],
+            "monolith": [sys.executable, str(HERE / "monolith.py"), str(PAPER)]}
+    wall(cmds["fmu"])                                         # warm-up: FMU build check, caches
+    got = {k: [] for k in cmds}
+    for _ in range(repeats):                                  # interleaved
+        for k, c in cmds.items():
+            got[k].append(wall(c))
+    return {k: statistics.median(v) for k, v in got.items()}
+
+
+def logging_share(repeats, tmp, t_end=20.0):
+    from swarm_fmu.mcaplog import McapRecorder
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.master import run
+    from swarm_fmu_runner.sinks import McapSink
+    sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
+    sim = sc.simulation
+    on, off = [], []
+    for i in range(repeats):
+        for log, bucket in ((True, on), (False, off)):
+            plant, net = make_plant(sc, "fmu"), make_network(sc)
+            rec = McapRecorder(Path(tmp) / f"x{i}.mcap", satellites=[s.name for s in sc.satellites],
+                               links=[(l.sender_name, l.receiver_name) for l in sc.network.links])
+            sinks = [McapSink(rec, sim.log_every, sim.n_steps)] if log else []
+            t0 = time.perf_counter()
+            run(sc, plant, net, sinks)
+            rec.close("ok")
+            bucket.append(time.perf_counter() - t0)
+            plant.close()
+    a, b = statistics.median(on), statistics.median(off)
+    return a, b
+
+
+def ring(repeats, tmp, sizes):
+    bench_scaling.one(4, 0.1, tmp)                            # warm-up
+    got = {n: [] for n in sizes}
+    for _ in range(repeats):
+        for n, t_end in sizes.items():
+            got[n].append(bench_scaling.one(n, t_end, tmp))
+    return {n: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for n, rs in got.items()}
+
+
+def row(what, now, target, ok):
+    print(f"| {what} | {now} | {target} | {'PASS' if ok else 'FAIL'} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="ring N = 256 for 0.5 s, fewer steps elsewhere")
+    args = ap.parse_args(argv)
+    R = args.repeats
+    err = check_monolith()
+    print(f"monolith vs direct engine, paper.yaml first 5 s: max |difference| = {err:.2g} (<= 1e-9)")
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        wp = whole_process(R, tmp)
+        fl = bench_fmi_floor.measure(R)
+        rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
+        log_on, log_off = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+    load1 = os.getloadavg()
+    print(f"medians of {R}, interleaved; load average (1 min) {load0[0]:.1f} before, {load1[0]:.1f} after, "
+          f"on {os.cpu_count()} cores")
+    print()
+    print("| what | now | target | met |")
+    print("|---|---|---|---|")
+    m = wp["monolith"]
+    row("`swarm-run scenarios/paper.yaml` vs the monolith (whole process, 100 s)",
+        f"{wp['fmu']:.2f} s vs {m:.2f} s = {wp['fmu'] / m:.2f}x", "<= 0.5x", wp["fmu"] / m <= 0.5)
+    row("same, `--engine direct`", f"{wp['direct']:.2f} s = {wp['direct'] / m:.2f}x", "<= 0.2x",
+        wp["direct"] / m <= 0.2)
+    extra = fl["fmu_us"] - fl["direct_us"]
+    row("FMU engine / direct engine",
+        f"{wp['fmu'] / wp['direct']:.2f}x whole process; loop {fl['fmu_us']:.0f} vs {fl['direct_us']:.0f} µs/step: "
+        f"FMI adds {extra:.0f} µs = {fl['calls']} calls x {fl['per_call_us']:.2f} µs "
+        f"(floor x calls {fl['floor_step_us']:.0f} µs)",
+        "FMI adds <= floor x calls + 10 %", extra <= 1.1 * fl["floor_step_us"])
+    b = rg[4]["loop"]
+    r256, r64 = rg[256]["loop"] / b, rg[64]["loop"] / b
+    p = rg[256]
+    row("ring, FMU engine, N = 256 vs N = 4 (wall per simulated second)",
+        f"{p['loop']:.2f} vs {b:.3f} s = {r256:.0f}x (pairs {100 * p['pairs'] / p['loop']:.0f} % of the loop; "
+        f"end table {p['table']:.2f} s)",
+        "<= 70x (linear is 64x)", r256 <= 70)
+    row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", "<= 17x", r64 <= 17)
+    share = (log_on - log_off) / log_on
+    row("MCAP logging share of the run (paper, FMU engine, master loop)",
+        f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink)", "<= 5 %", share <= 0.05)
+    print()
+    print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['floor']['get']:.2f}, set {fl['floor']['set']:.2f}, "
+          f"doStep {fl['floor']['doStep']:.2f} µs; FMU engine: {fl['calls'] / fl['n_sats']:.2f} calls per "
+          f"satellite-step ({fl['counts']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
