@@ -51,10 +51,14 @@ def check_monolith(t_end=5.0, tol=1e-9):
     return err
 
 
-def wall(cmd):
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+def wall(cmd, tries=2):
+    """Whole-process seconds of cmd (retried once: others edit this working tree concurrently)."""
+    for attempt in range(tries):
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if p.returncode == 0:
+            return time.perf_counter() - t0
+    raise RuntimeError(f"{' '.join(map(str, cmd))} failed (exit {p.returncode}):\n{p.stderr[-2000:]}")
 
 
 def whole_process(repeats, tmp):

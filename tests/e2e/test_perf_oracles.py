@@ -33,3 +33,67 @@ def test_monolith_matches_the_direct_engine_over_1_s():
         k, s, w = mono.simulate(sc, network=network)
         assert k.tolist() == list(range(101))
         assert np.max(np.abs(np.concatenate([s, w], axis=2) - direct)) <= 1e-9
+
+
+def test_basilisk_hub_and_the_dynamics_fmu_agree_over_100_s(fmu_dir):
+    # Basilisk (bsk 2.12.1, test extra) integrates its spacecraft hub with RK4 and switches the
+    # MRP to the shadow set after each step, as SatelliteDynamics does: under the same torque,
+    # held over every step, and the same disturbance they must agree to rounding.
+    pytest.importorskip("Basilisk", reason="bsk (Basilisk) is not installed: pip install --no-deps bsk==2.12.1")
+    from Basilisk.simulation import extForceTorque, spacecraft
+    from Basilisk.utilities import SimulationBaseClass, macros
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    J = [[10.0, 0.0, 4.0], [0.0, 15.0, 0.0], [4.0, 0.0, 20.0]]     # the paper's J01
+    sigma0, omega0 = [0.2, 0.2, -0.2], [0.45, -0.43, 0.77]
+    u, d = [0.01, -0.02, 0.015], [0.12, -0.16, 0.12]
+    h, n = 0.01, 10_000
+
+    sim = SimulationBaseClass.SimBaseClass()
+    sim.CreateNewProcess("dyn").addTask(sim.CreateNewTask("step", macros.sec2nano(h)))
+    hub = spacecraft.Spacecraft()
+    hub.hub.mHub = 1.0
+    hub.hub.r_BcB_B = [[0.0], [0.0], [0.0]]
+    hub.hub.IHubPntBc_B = J
+    hub.hub.sigma_BNInit = [[x] for x in sigma0]
+    hub.hub.omega_BN_BInit = [[x] for x in omega0]
+    ext = extForceTorque.ExtForceTorque()
+    ext.extTorquePntB_B = [[a + b] for a, b in zip(u, d)]
+    hub.addDynamicEffector(ext)
+    rec = hub.scStateOutMsg.recorder()
+    for m in (hub, ext, rec):
+        sim.AddModelToTask("step", m)
+    sim.InitializeSimulation()
+    sim.ConfigureStopTime(macros.sec2nano(n * h))
+    sim.ExecuteSimulation()
+    bsk = np.concatenate([np.array(rec.sigma_BN), np.array(rec.omega_BN_B)], axis=1)
+    assert bsk.shape == (n + 1, 6)
+
+    unzip = extract(str(Path(fmu_dir) / "SatelliteDynamics.fmu"))
+    md = read_model_description(unzip)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="dynamics")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        params = {**{f"J[{i + 1}]": x for i, x in enumerate(v for row in J for v in row)},
+                  **{f"sigma0[{i + 1}]": x for i, x in enumerate(sigma0)},
+                  **{f"omega0[{i + 1}]": x for i, x in enumerate(omega0)},
+                  **{f"disturbance_B[{i + 1}]": x for i, x in enumerate(d)},
+                  **{f"torque_B[{i + 1}]": x for i, x in enumerate(u)}}
+        fmu.setReal([vr[k] for k in params], list(params.values()))
+        fmu.exitInitializationMode()
+        out = [vr[f"sigma_BN[{i}]"] for i in (1, 2, 3)] + [vr[f"omega_BN_B[{i}]"] for i in (1, 2, 3)]
+        ours = [fmu.getReal(out)]
+        for k in range(n):
+            fmu.doStep(k * h, h)
+            ours.append(fmu.getReal(out))
+        switches = fmu.getInteger([vr["shadow_switches"]])[0]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+    assert switches >= 1                      # the shadow-set rule is exercised
+    assert np.max(np.abs(np.array(ours) - bsk)) <= 1e-11
