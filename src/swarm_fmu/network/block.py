@@ -17,8 +17,9 @@ k^s such that k^s ||s||^(1/2) has the units of k^j s.
 Semantics (the readings of docs/model.md, "Network"):
 
 * Time is the integer clock t_k = k h.  Every sender's s is stored at every
-  grid time; s_j(t_k - T) is the linear interpolation between the two grid
-  samples around t_k - T.  If t_k - T < 0 the receiver sees s_j(0).
+  grid time (in a ring that keeps as many steps as the longest delay needs);
+  s_j(t_k - T) is the linear interpolation between the two grid samples
+  around t_k - T.  If t_k - T < 0 the receiver sees s_j(0).
 * A delay < 0 is clamped to 0 (no link sees the future) and counted.  A zero
   delay reads s_j(t_k), the value pushed at this same step, which is why
   ``push(k)`` comes before ``coordination(k)``; a delay shorter than h
@@ -27,14 +28,16 @@ Semantics (the readings of docs/model.md, "Network"):
   whole number of steps reads that grid sample exactly.
 * A link whose k^j is 0 at t_k is off: its S and Phi contributions are 0
   (whatever k^s says), but its k^i still counts in K_i.
-* Delays and weights depend on t only and are precomputed on the grid; the
-  per-step work is O(n + L) gather/interpolate/scatter.  Two backends give
+* Delays and weights depend on t only and are precomputed on the grid, a
+  block of BLOCK_STEPS grid steps at a time, just before the run reaches that
+  block (memory does not grow with t_end); the per-step work is O(n + L)
+  gather/interpolate/scatter.  Two backends give
   the same numbers (summation in link order per receiver): plain Python
   floats (faster for few links) and vectorized numpy (faster for many); see
   ``benchmarks/bench_network.py`` for the measured crossover.
 * Faults (drop-outs, packet loss, jitter, silent senders; ``faults=``, see
-  :mod:`swarm_fmu.network.faults`) are folded into the same tables before the
-  run: a held sample is a gather from an earlier step, a dropped one a zero
+  :mod:`swarm_fmu.network.faults`) are folded into the same tables, block by
+  block: a held sample is a gather from an earlier step, a dropped one a zero
   weight, so the per-step loop is the same with or without them.
 """
 from __future__ import annotations
@@ -45,22 +48,32 @@ from math import sqrt
 import numpy as np
 
 from ..core.grid import SNAP
-from ..grid import times
-from .faults import LinkFaults, fold
+from .faults import Carry, LinkFaults, fold
 
 #: backend "auto" uses plain Python floats up to this many links, numpy above
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
 PYTHON_MAX_LINKS = 56
 
+#: grid steps per block of precomputed tables. A block takes about 90 L + 8 n bytes per step
+#: while it is in force (plus the next block's delays and weights, 40 L per step, evaluated
+#: one block ahead to size the history); smaller blocks only cost one evaluation of the
+#: link expressions per block (see benchmarks/bench_memory.py).
+BLOCK_STEPS = 16_384
 
-def _grid_indices(delay_eff: np.ndarray, h: float):
-    """Lower/upper grid index and fraction of t_k - T on the grid, per (k, link)."""
-    k = np.arange(delay_eff.shape[0])[:, None]
+
+def _grid_indices(delay_eff: np.ndarray, h: float, start: int = 0):
+    """Lower/upper grid index and fraction of t_k - T on the grid, per (k, link), k from start."""
+    k = np.arange(start, start + delay_eff.shape[0])[:, None]
     x = k - delay_eff / h  # t_k - T in steps
     r = np.rint(x)
     x = np.maximum(np.where(np.abs(x - r) < SNAP, r, x), 0.0)  # before t=0: s_j(0)
     i0 = np.floor(x).astype(np.int64)
     return i0, np.minimum(i0 + 1, k), x - i0  # i1 <= k: never read the future
+
+
+def _whole(arrays):
+    """A source of link tables that slices whole-grid arrays."""
+    return lambda start, stop: tuple(a[start:stop] for a in arrays)
 
 
 class Network:
@@ -74,33 +87,23 @@ class Network:
     h : step (s); the grid is t_k = k h, k = 0..n_steps.
     delay, k_i, k_j, k_s : float arrays (n_steps + 1, L), the scenario's
         expressions evaluated on the grid; delay (s) not yet clamped.
+        :meth:`from_source` takes a function that evaluates them a block at a time instead.
     backend : "auto", "python" or "numpy" (same results; speed only).
     faults : :class:`~swarm_fmu.network.faults.LinkFaults` or None.
+    block : grid steps per block of precomputed tables (default BLOCK_STEPS).
 
-    Memory per grid step: 41 L + 8 n bytes of tables (11 L more with faults),
-    plus the history of s (24 n bytes with numpy, ~140 n as Python tuples).
+    Memory: the tables of one block of grid steps (about 90 L + 8 n bytes per step, faults
+    included), the next block's delays and weights, and the history of s as a ring of R
+    steps (24 n bytes a step with numpy, ~140 n as Python tuples), R = 1 + the most steps
+    back any reading of the current or next block needs; plus 2 L held samples. Nothing
+    grows with n_steps (but the arrays given to the constructor, which it slices).
     """
 
     def __init__(self, n_sats, senders, receivers, h, delay, k_i, k_j, k_s, *, backend="auto",
-                 faults: LinkFaults | None = None):
-        snd = np.asarray(senders, dtype=np.int64).reshape(-1)
-        rcv = np.asarray(receivers, dtype=np.int64).reshape(-1)
+                 faults: LinkFaults | None = None, block: int = BLOCK_STEPS):
         arrs = [np.asarray(a, dtype=float) for a in (delay, k_i, k_j, k_s)]
-        L, n = snd.size, int(n_sats)
+        L = np.asarray(senders).size
         problems = []
-        if n < 1:
-            problems.append(f"n_sats must be >= 1, got {n_sats}")
-        if not h > 0:
-            problems.append(f"h must be > 0 s, got {h}")
-        if rcv.size != L:
-            problems.append(f"senders has {L} links, receivers {rcv.size}")
-        elif L:
-            if min(snd.min(), rcv.min()) < 0 or max(snd.max(), rcv.max()) >= n:
-                problems.append(f"satellite indices must be in 0..{n - 1}")
-            if np.any(snd == rcv):
-                problems.append("self-links j->j are not allowed (the sum is over j != i)")
-            if len(set(zip(snd.tolist(), rcv.tolist()))) != L:
-                problems.append("duplicate links")
         for name, a in zip(("delay", "k_i", "k_j", "k_s"), arrs):
             if a.ndim != 2 or a.shape[1] != L or a.shape[0] < 1:
                 problems.append(f"{name} must have shape (n_steps + 1, {L}), got {a.shape}")
@@ -108,72 +111,241 @@ class Network:
                 problems.append(f"{name} has non-finite values")
         if not problems and len({a.shape for a in arrs}) != 1:
             problems.append(f"delay, k_i, k_j, k_s differ in shape: {[a.shape for a in arrs]}")
+        n_steps = arrs[0].shape[0] - 1 if arrs[0].ndim == 2 else 0
+        self._setup(n_sats, senders, receivers, h, n_steps, _whole(arrs), backend, faults, block,
+                    problems, checked=True, delays=lambda a, b: arrs[0][a:b])
+
+    @classmethod
+    def from_source(cls, n_sats, senders, receivers, h, n_steps, source, *, delays=None,
+                    backend="auto", faults: LinkFaults | None = None, block: int = BLOCK_STEPS) -> "Network":
+        """The network of a grid k = 0 .. n_steps whose tables ``source(start, stop)`` gives a
+        block at a time: (delay, k_i, k_j, k_s), float arrays (stop - start, L) at grid steps
+        start .. stop - 1. Called in order of the blocks, as the run reaches them (and once
+        more for the remaining blocks if ``warnings`` or ``clamp_count`` is asked for early).
+        ``delays(start, stop)``: the delay array alone (default: from ``source``); with more
+        than one block, the constructor reads every block's delays once, to size the history."""
+        net = cls.__new__(cls)
+        net._setup(n_sats, senders, receivers, h, n_steps, source, backend, faults, block, [],
+                   checked=False, delays=delays or (lambda a, b: source(a, b)[0]))
+        return net
+
+    def _setup(self, n_sats, senders, receivers, h, n_steps, source, backend, faults, block,
+               problems, checked, delays):
+        snd = np.asarray(senders, dtype=np.int64).reshape(-1)
+        rcv = np.asarray(receivers, dtype=np.int64).reshape(-1)
+        L, n = snd.size, int(n_sats)
+        head = []
+        if n < 1:
+            head.append(f"n_sats must be >= 1, got {n_sats}")
+        if not h > 0:
+            head.append(f"h must be > 0 s, got {h}")
+        if rcv.size != L:
+            head.append(f"senders has {L} links, receivers {rcv.size}")
+        elif L:
+            if min(snd.min(), rcv.min()) < 0 or max(snd.max(), rcv.max()) >= n:
+                head.append(f"satellite indices must be in 0..{n - 1}")
+            if np.any(snd == rcv):
+                head.append("self-links j->j are not allowed (the sum is over j != i)")
+            if len(set(zip(snd.tolist(), rcv.tolist()))) != L:
+                head.append("duplicate links")
+        problems = head + problems
+        if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 0):
+            problems.append(f"n_steps must be an integer >= 0, got {n_steps!r}")
+        if not (isinstance(block, (int, np.integer)) and block >= 1):
+            problems.append(f"block must be an integer >= 1, got {block!r}")
         if backend not in ("auto", "python", "numpy"):
             problems.append(f"backend must be 'auto', 'python' or 'numpy', got {backend!r}")
         if faults is not None and not problems:
             problems += faults.problems(L, n)
         if problems:
             raise ValueError("Network: " + "; ".join(problems))
-        d, ki, kj, ks = arrs
         self.n_sats, self.n_links, self.h = n, L, float(h)
         self.senders, self.receivers = snd, rcv
-        self.n_steps = d.shape[0] - 1
+        self.n_steps = int(n_steps)
         self.backend = backend if backend != "auto" else (
             "python" if L <= PYTHON_MAX_LINKS else "numpy")
-
-        # --- everything that depends on t only, on the whole grid ---
-        self._clamped = d < 0
-        self._delay = np.where(self._clamped, 0.0, d)
-        self._warnings = self._check(kj, ks)       # about the delays as written, before jitter
-        jitter = faults.jitter_table(d.shape[0]) if faults is not None else None
-        if jitter is not None:
-            self._clamped = d + jitter < 0
-            self._delay = np.where(self._clamped, 0.0, d + jitter)
-        i0, i1, f = _grid_indices(self._delay, self.h)
-        self._faults, kj_used = None, kj
-        if faults is not None:   # for the log: k_j as written, active, lost, held
-            i0, i1, f, kj_used, lost, held = fold(faults, i0, i1, f, kj, snd, self.h)
-            self._faults = (kj.copy(), (kj != 0) & ~lost, lost, held)
-        K = np.zeros((d.shape[0], n))
-        np.add.at(K, (slice(None), rcv), ki)  # in link order; off links count too
-        self._K = K
-        itype = np.int32 if d.shape[0] * n < 2**31 else np.int64
-        # per (k, link): flat history index of the two samples, [f, k_j, k_s on]
-        self._idx = np.stack([i0 * n + snd, i1 * n + snd], axis=2).astype(itype)
-        self._idx = self._idx.reshape(d.shape[0], 2 * L)
-        ks_on = np.where(kj_used != 0, ks, 0.0)
-        self._F = np.stack([f, kj_used, ks_on], axis=2).reshape(d.shape[0], 3 * L)
+        self._source, self._checked, self._fault_spec = source, checked, faults
+        self._B = int(block)
+        self._n_blocks = -(-(self.n_steps + 1) // self._B)
         self._rcv_list = rcv.tolist()
-        for a in (self._clamped, self._delay, self._K, self._idx, self._F, *(self._faults or ())):
-            a.flags.writeable = False
+        self._names = [f"link {a + 1}->{b + 1}" for a, b in zip(snd.tolist(), rcv.tolist())]  # 1-based
 
-        # --- history of s, preallocated; k of the next push ---
-        self._next = 0
+        # --- what the warnings and clamp_count say, accumulated block by block ---
+        self._stat_blocks = 0                      # blocks accumulated so far
+        self._stat_prev = None                     # last two clamped delay rows (as written) so far
+        self._clamp_w = np.zeros(L, dtype=np.int64)     # delay < 0 as written
+        self._clamp_eff = np.zeros(L, dtype=np.int64)   # delay (+ jitter) < 0
+        self._ks_off = np.zeros(L, dtype=np.int64)      # k_s != 0 where k_j == 0
+        self._gmax = np.full(L, -np.inf)           # largest dT/dt, its step, first step >= 1
+        self._gmax_k = np.zeros(L, dtype=np.int64)
+        self._g1_k = np.full(L, -1, dtype=np.int64)
+
+        # --- the history of s: 2 L held samples, then a ring of R steps of n senders ---
+        self._P = 2 * L                            # row 2 l: link l's held i0 sample, 2 l + 1: i1
+        self._R = 1 + (self.n_steps if self._n_blocks == 1 else self._bound(delays))
+        self._pins_due = {}                        # sample index -> [(sender, held row)], copied
+        self._pin_src = [-1] * self._P             # when push overwrites it; what each held row has
         if self.backend == "python":
-            self._hist = [None] * (d.shape[0] * n)  # tuples (s1, s2, s3)
+            self._hist = [None] * (self._P + self._R * n)   # tuples (s1, s2, s3)
         else:
-            self._hist = np.zeros((d.shape[0] * n, 3))
+            self._hist = np.zeros((self._P + self._R * n, 3))
             self._histf = self._hist.reshape(-1)
             self._C = np.empty((L, 4))
+        self._carry = Carry(L) if faults is not None else None
+        self._next = 0                             # k of the next push
+        self._start = self._end = 0                # the block in force: grid steps start .. end - 1
+        self._prepare(0)
 
-    def _check(self, kj, ks):
-        out = []
-        t = times(self.n_steps, self.h)
-        grad = np.gradient(self._delay, self.h, axis=0) if self.n_steps >= 1 else None
-        for l in range(self.n_links):
-            name = f"link {self.senders[l] + 1}->{self.receivers[l] + 1}"  # 1-based sats
-            c = int(self._clamped[:, l].sum())
-            if c:
-                out.append(f"{name}: delay < 0 on {c} of {t.size} grid steps, clamped to 0 s")
-            if grad is not None and np.any(grad[:, l] >= 1.0):
-                m = int(np.argmax(grad[:, l]))
-                first = t[np.argmax(grad[:, l] >= 1.0)]
-                out.append(f"{name}: dT/dt reaches {grad[m, l]:.4g} at t={t[m]:.6g} s "
-                           f"(>= 1 from t={first:.6g} s; Theorem 1 needs dT/dt < 1)")
-            c = int(np.count_nonzero((kj[:, l] == 0) & (ks[:, l] != 0)))
-            if c:
-                out.append(f"{name}: k_s != 0 on {c} grid steps where k_j = 0; ignored (link off)")
+    # ----------------------------------------------------------- blocks
+    def _raw(self, b: int):
+        """Block b's tables as given, validated, with the jitter drawn: (d, k_i, k_j, k_s, jitter)."""
+        start, stop = b * self._B, min((b + 1) * self._B, self.n_steps + 1)
+        arrs = [np.asarray(a, dtype=float) for a in self._source(start, stop)]
+        if not self._checked:
+            shape = (stop - start, self.n_links)
+            for name, a in zip(("delay", "k_i", "k_j", "k_s"), arrs):
+                if a.shape != shape:
+                    raise ValueError(f"Network: {name} of grid steps {start}..{stop - 1} has shape "
+                                     f"{a.shape}, expected {shape}")
+                if not np.all(np.isfinite(a)):
+                    raise ValueError(f"Network: {name} has non-finite values in grid steps "
+                                     f"{start}..{stop - 1}")
+        f = self._fault_spec
+        jit = f.jitter_table(stop - start, start) if f is not None else None
+        return (*arrs, jit)
+
+    def _in_force(self, raw, start):
+        """Clamped delays as written, and with jitter: (clamped_w, delay_w, clamped, delay)."""
+        d, jit = raw[0], raw[4]
+        clamped_w = d < 0
+        delay_w = np.where(clamped_w, 0.0, d)
+        if jit is None:
+            return clamped_w, delay_w, clamped_w, delay_w
+        clamped = d + jit < 0
+        return clamped_w, delay_w, clamped, np.where(clamped, 0.0, d + jit)
+
+    def _bound(self, delays) -> int:
+        """Most grid steps back any reading on the grid goes but a held one (before holds): every
+        block's delays with the largest jitter added; a block at a time."""
+        f = self._fault_spec
+        amp = np.asarray(f.jitter, dtype=float) if f is not None and f.jitter is not None else 0.0
+        out = 0
+        for b in range(self._n_blocks):
+            start, stop = b * self._B, min((b + 1) * self._B, self.n_steps + 1)
+            d = np.asarray(delays(start, stop), dtype=float).reshape(stop - start, self.n_links) + amp
+            d = np.where(d > 0, d, 0.0)            # NaN too: the block itself is refused when it runs
+            out = max(out, self._need(_grid_indices(d, self.h, start)[0], start))
         return out
+
+    def _accumulate(self, b, raw, forced):
+        """Add block b to what the warnings and clamp_count say (blocks in order, each once)."""
+        clamped_w, delay_w, clamped, _ = forced
+        kj, ks = raw[2], raw[3]
+        start = b * self._B
+        self._clamp_w += clamped_w.sum(axis=0)
+        self._clamp_eff += clamped.sum(axis=0)
+        self._ks_off += np.count_nonzero((kj == 0) & (ks != 0), axis=0)
+        # np.gradient on the whole grid, a block at a time: a block's last row waits for the
+        # next block's first (the rows kept from before are the grid's rows start - 2, start - 1)
+        seg = delay_w if self._stat_prev is None else np.concatenate([self._stat_prev, delay_w])
+        if self.n_steps >= 1 and self.n_links:
+            p = seg.shape[0] - delay_w.shape[0]
+            lo, hi = max(p - 1, 0), seg.shape[0] - (b < self._n_blocks - 1)
+            if hi > lo:
+                grad = np.gradient(seg, self.h, axis=0)[lo:hi]
+                k0, cols = start - p + lo, np.arange(self.n_links)
+                m = np.argmax(grad, axis=0)
+                better = grad[m, cols] > self._gmax
+                self._gmax = np.where(better, grad[m, cols], self._gmax)
+                self._gmax_k = np.where(better, k0 + m, self._gmax_k)
+                ge = grad >= 1.0
+                new = ge.any(axis=0) & (self._g1_k < 0)
+                self._g1_k = np.where(new, k0 + np.argmax(ge, axis=0), self._g1_k)
+        self._stat_prev = seg[-2:].copy()
+        self._stat_blocks = b + 1
+
+    def _stats_all(self):
+        """Accumulate the blocks the run has not reached yet (for warnings, clamp_count)."""
+        for b in range(self._stat_blocks, self._n_blocks):
+            raw = self._raw(b)
+            self._accumulate(b, raw, self._in_force(raw, b * self._B))
+
+    def _need(self, i0, start):
+        """Most grid steps back any of these readings goes (-1 for none)."""
+        if not i0.size:
+            return 0
+        return int((np.arange(start, start + i0.shape[0])[:, None] - i0).max())
+
+    def _prepare(self, b: int):
+        """Precompute block b's tables; called before step b * block is pushed."""
+        B, L, n = self._B, self.n_links, self.n_sats
+        start, stop = b * B, min((b + 1) * B, self.n_steps + 1)
+        raw = self._raw(b)
+        forced = self._in_force(raw, start)
+        if b >= self._stat_blocks:
+            self._accumulate(b, raw, forced)
+        _, ki, kj, ks, _ = raw
+        clamped, delay = forced[2], forced[3]
+        i0, i1, f = _grid_indices(delay, self.h, start)
+
+        faults_log = None
+        kj_used = kj
+        held = None
+        if self._fault_spec is not None:   # for the log: k_j as written, active, lost, held
+            i0, i1, f, kj_used, lost, held = fold(self._fault_spec, i0, i1, f, kj, self.senders, self.h,
+                                                  start=start, n_rows=self.n_steps + 1, carry=self._carry)
+            faults_log = (kj.copy(), (kj != 0) & ~lost, lost, held)
+        idx = self._map(start, stop, i0, i1, held)
+        K = np.zeros((stop - start, n))
+        np.add.at(K, (slice(None), self.receivers), ki)  # in link order; off links count too
+        ks_on = np.where(kj_used != 0, ks, 0.0)
+        F = np.stack([f, kj_used, ks_on], axis=2).reshape(stop - start, 3 * L)
+        self._clamped, self._delay, self._K, self._idx, self._F = clamped, delay, K, idx, F
+        self._faults = faults_log
+        for a in (self._clamped, self._delay, self._K, self._idx, self._F, *(self._faults or ())):
+            a.flags.writeable = False
+        self._start, self._end = start, stop
+
+    def _map(self, start, stop, i0, i1, held):
+        """History rows of the readings: the ring, or link l's held rows for a held sample the
+        ring no longer has when it is read (copied there by push before it is overwritten)."""
+        n, P, R, L = self.n_sats, self._P, self._R, self.n_links
+        snd = self.senders
+        k = np.arange(start, stop)[:, None]
+        lo = k - R + 1                                    # oldest sample in the ring at step k
+        out = []
+        for which, a in enumerate((i0, i1)):
+            rows = P + (a % R) * n + snd
+            gone = a < lo
+            if gone.any():
+                if held is None or (gone & ~held).any():
+                    raise RuntimeError("Network: internal error: a reading older than the ring")
+                for l in np.flatnonzero(gone.any(axis=0)):
+                    slot = 2 * l + which
+                    rows[gone[:, l], l] = slot
+                    need = a[gone[:, l], l]
+                    for i in need[np.r_[True, need[1:] != need[:-1]]].tolist():
+                        self._pin(i, int(snd[l]), slot, start)
+            out.append(rows)
+        if self._carry is not None:               # the next block may hold these: keep them
+            for l in np.flatnonzero(self._carry.src >= 0):
+                for which, i in enumerate((int(self._carry.i0[l]), int(self._carry.i1[l]))):
+                    if i + R <= stop - 1:
+                        self._pin(i, int(snd[l]), 2 * l + which, start)
+        idx = np.stack(out, axis=2).reshape(stop - start, 2 * L)
+        itype = np.int32 if P + R * n < 2**31 else np.int64
+        return idx.astype(itype)
+
+    def _pin(self, i, j, slot, start):
+        """Sample i of sender j goes to held row ``slot`` when push is about to overwrite it."""
+        if i + self._R < start:                       # gone already: must have been copied
+            if self._pin_src[slot] != i:
+                raise RuntimeError("Network: internal error: a held sample was not kept")
+            return
+        due = self._pins_due.setdefault(i, [])
+        if (j, slot) not in due:
+            due.append((j, slot))
+        self._pin_src[slot] = i
 
     # ------------------------------------------------------------------ step
     def push(self, k: int, s) -> None:
@@ -186,26 +358,45 @@ class Network:
             raise ValueError(f"push({k}): expected step {self._next} (pushes go in order)")
         if k > self.n_steps or len(s) != n:
             raise ValueError(f"push({k}): need k <= {self.n_steps} and {n} vectors, got {len(s)}")
+        if k >= self._end:
+            self._prepare(k // self._B)
+        R, P, H = self._R, self._P, self._hist
+        if self._pins_due:
+            due = self._pins_due.pop(k - R, None)
+            if due:
+                at = P + ((k - R) % R) * n
+                for j, slot in due:
+                    H[slot] = H[at + j] if self.backend == "python" else H[at + j].copy()
+        at = P + (k % R) * n
         if self.backend == "python":
-            self._hist[k * n:(k + 1) * n] = map(tuple, s)
+            H[at:at + n] = map(tuple, s)
         else:
-            self._histf[3 * n * k:3 * n * (k + 1)] = np.fromiter(chain.from_iterable(s), float, 3 * n)
+            self._histf[3 * at:3 * (at + n)] = np.fromiter(chain.from_iterable(s), float, 3 * n)
         self._next = k + 1
+
+    def _row(self, k: int, what: str) -> int:
+        r = k - self._start
+        if not 0 <= r < self._end - self._start:
+            raise ValueError(f"{what}({k}): only grid steps {self._start}..{self._end - 1} (the block "
+                             f"in force) are at hand")
+        return r
 
     def coordination_rows(self, k: int) -> list[list[float]]:
         """Fast path: per receiver i a list of Python floats [K_i, S_i1, S_i2, S_i3, Phi_i].
 
-        Needs push(k) first.  Returns a fresh list of n lists.
+        Needs push(k) first (k in the block in force: the last pushed step's).  Returns a
+        fresh list of n lists.
         """
-        if not 0 <= k < self._next:
-            raise ValueError(f"coordination({k}): step {k} not pushed yet (last {self._next - 1})")
+        if k != self._next - 1:
+            self._check_past(k)
+        r = self._row(k, "coordination")
         if self.backend == "numpy":
-            return self._rows_numpy(k)
+            return self._rows_numpy(r)
         H = self._hist
-        out = [[K, 0.0, 0.0, 0.0, 0.0] for K in self._K[k].tolist()]
-        ii = iter(self._idx[k].tolist())
-        ff = iter(self._F[k].tolist())
-        for r, ia, ib, f, kj, ks in zip(self._rcv_list, ii, ii, ff, ff, ff):
+        out = [[K, 0.0, 0.0, 0.0, 0.0] for K in self._K[r].tolist()]
+        ii = iter(self._idx[r].tolist())
+        ff = iter(self._F[r].tolist())
+        for rc, ia, ib, f, kj, ks in zip(self._rcv_list, ii, ii, ff, ff, ff):
             if not kj:  # link off: delivers nothing
                 continue
             a0, a1, a2 = H[ia]
@@ -213,7 +404,7 @@ class Network:
             x = a0 + f * (b0 - a0)
             y = a1 + f * (b1 - a1)
             z = a2 + f * (b2 - a2)
-            o = out[r]
+            o = out[rc]
             o[1] += kj * x
             o[2] += kj * y
             o[3] += kj * z
@@ -222,13 +413,20 @@ class Network:
 
     coordination_inputs = coordination_rows  # the name runner/master.py uses
 
-    def _rows_numpy(self, k: int) -> list[list[float]]:
+    def _check_past(self, k: int) -> None:
+        if not 0 <= k < self._next:
+            raise ValueError(f"coordination({k}): step {k} not pushed yet (last {self._next - 1})")
+        if self._R <= self.n_steps:
+            raise ValueError(f"coordination({k}): only the last pushed step {self._next - 1} (the history "
+                             f"is a ring of {self._R} steps; whole-grid tables keep every step)")
+
+    def _rows_numpy(self, r: int) -> list[list[float]]:
         L = self.n_links
         out = np.zeros((self.n_sats, 5))
-        out[:, 0] = self._K[k]
+        out[:, 0] = self._K[r]
         if L:
-            G = self._hist.take(self._idx[k], axis=0).reshape(L, 2, 3)
-            F = self._F[k].reshape(L, 3)
+            G = self._hist.take(self._idx[r], axis=0).reshape(L, 2, 3)
+            F = self._F[r].reshape(L, 3)
             a = G[:, 0]
             v = G[:, 1] - a
             v *= F[:, 0:1]
@@ -255,33 +453,52 @@ class Network:
 
     # --------------------------------------------------------------- logging
     def link_state(self, k: int):
-        """For logging at t_k: (delay_s (L,) in force (jitter added, then clamped), weight (L,)
-        = k_j as written, active (L,) bool = k_j != 0 and this step's sample arrived, clamped
-        (L,) bool), in the given link order."""
+        """For logging at t_k (k in the block in force): (delay_s (L,) in force (jitter added,
+        then clamped), weight (L,) = k_j as written, active (L,) bool = k_j != 0 and this
+        step's sample arrived, clamped (L,) bool), in the given link order."""
+        r = self._row(k, "link_state")
         if self._faults is None:
-            w = self._F[k, 1::3].copy()
-            return self._delay[k].copy(), w, w != 0, self._clamped[k].copy()
+            w = self._F[r, 1::3].copy()
+            return self._delay[r].copy(), w, w != 0, self._clamped[r].copy()
         kj, active, _, _ = self._faults
-        return self._delay[k].copy(), kj[k].copy(), active[k].copy(), self._clamped[k].copy()
+        return self._delay[r].copy(), kj[r].copy(), active[r].copy(), self._clamped[r].copy()
 
     def link_faults(self, k: int):
-        """For logging at t_k: (lost (L,) bool: this step's sample did not arrive (drop-out,
-        packet loss, silent sender); held (L,) bool: the receiver uses the last value it
-        received on the link instead)."""
+        """For logging at t_k (k in the block in force): (lost (L,) bool: this step's sample
+        did not arrive (drop-out, packet loss, silent sender); held (L,) bool: the receiver
+        uses the last value it received on the link instead)."""
+        r = self._row(k, "link_faults")
         if self._faults is None:
             z = np.zeros(self.n_links, dtype=bool)
             return z, z.copy()
         _, _, lost, held = self._faults
-        return lost[k].copy(), held[k].copy()
+        return lost[r].copy(), held[r].copy()
 
     @property
     def clamp_count(self) -> np.ndarray:
-        """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0."""
-        return self._clamped.sum(axis=0)
+        """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0.
+
+        About the whole grid: blocks the run has not reached yet are evaluated for it."""
+        self._stats_all()
+        return self._clamp_eff.copy()
 
     @property
     def warnings(self) -> list[str]:
         """Messages about clamping, dT/dt >= 1 (Theorem 1; np.gradient of the clamped
         delay on the grid) and k_s on off links; satellites numbered from 1. About the
-        delays and weights as given: jitter and other faults are not judged."""
-        return list(self._warnings)
+        delays and weights as given: jitter and other faults are not judged. About the
+        whole grid: blocks the run has not reached yet are evaluated for it."""
+        self._stats_all()
+        out, size, h = [], self.n_steps + 1, self.h
+        for l, name in enumerate(self._names):
+            c = int(self._clamp_w[l])
+            if c:
+                out.append(f"{name}: delay < 0 on {c} of {size} grid steps, clamped to 0 s")
+            if self._g1_k[l] >= 0:
+                t_max, first = float(self._gmax_k[l]) * h, float(self._g1_k[l]) * h
+                out.append(f"{name}: dT/dt reaches {self._gmax[l]:.4g} at t={t_max:.6g} s "
+                           f"(>= 1 from t={first:.6g} s; Theorem 1 needs dT/dt < 1)")
+            c = int(self._ks_off[l])
+            if c:
+                out.append(f"{name}: k_s != 0 on {c} grid steps where k_j = 0; ignored (link off)")
+        return out

@@ -1,8 +1,10 @@
-"""A scenario's network, evaluated on its time grid once, into the network block's inputs.
+"""A scenario's network, evaluated on its time grid, into the network block's inputs.
 
 The one place where a link's delay and weight expressions become numbers: ``evaluate`` gives
-the tables, ``make_network`` the ready :class:`~swarm_fmu.network.Network` built from them,
-and ``swarm_fmu.network.tables`` the same tables as a file for the network FMU.
+the tables (of the whole grid, or of a block of it), ``make_network`` the ready
+:class:`~swarm_fmu.network.Network` that evaluates them a block at a time as the run goes
+(its memory does not grow with t_end), and ``swarm_fmu.network.tables`` the whole-grid
+tables as a file for the network FMU.
 """
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ import json
 
 import numpy as np
 
-from .block import Network
+from ..grid import times
+from .block import BLOCK_STEPS, Network
 from .faults import LinkFaults
 
 ARRAYS = ("delay", "k_i", "k_j", "k_s")
@@ -43,17 +46,27 @@ def faults_from_json(text: str) -> LinkFaults | None:
                       dropouts=tuples(f["dropouts"]), silent=tuples(f["silent"]), seed=int(f["seed"]))
 
 
-def evaluate(scenario) -> dict[str, np.ndarray]:
-    """Every link's delay and weights at every grid time: {delay, k_i, k_j, k_s}, (n_steps + 1, L)."""
-    ev = scenario.network.evaluate(scenario.simulation.times())
-    n, L = scenario.simulation.n_steps + 1, len(scenario.network.links)
-    return {k: np.asarray(ev[k], dtype=np.float64).reshape(n, L) for k in ARRAYS}
+def evaluate(scenario, start: int = 0, stop: int | None = None) -> dict[str, np.ndarray]:
+    """Every link's delay and weights at grid steps start .. stop - 1 (default: the whole grid):
+    {delay, k_i, k_j, k_s}, (stop - start, L). A block's rows equal the whole grid's rows."""
+    sim = scenario.simulation
+    t = times(sim.n_steps, sim.h, start, stop)
+    ev = scenario.network.evaluate(t)
+    return {k: np.asarray(ev[k], dtype=np.float64).reshape(t.size, len(scenario.network.links))
+            for k in ARRAYS}
 
 
-def make_network(scenario, tables: dict | None = None) -> Network:
-    """The network block of a scenario (``tables``: an ``evaluate`` result already made)."""
-    ev = evaluate(scenario) if tables is None else tables
+def make_network(scenario, tables: dict | None = None, *, block: int = BLOCK_STEPS) -> Network:
+    """The network block of a scenario, evaluating the links a block of ``block`` grid steps
+    at a time as the run reaches it (``tables``: whole-grid ``evaluate`` result already made)."""
     links = scenario.network.links
-    return Network(len(scenario.satellites), np.array([l.sender for l in links], dtype=int),
-                   np.array([l.receiver for l in links], dtype=int), scenario.simulation.h,
-                   ev["delay"], ev["k_i"], ev["k_j"], ev["k_s"], faults=link_faults(scenario))
+    args = (len(scenario.satellites), np.array([l.sender for l in links], dtype=int),
+            np.array([l.receiver for l in links], dtype=int), scenario.simulation.h)
+    if tables is not None:
+        return Network(*args, *(tables[k] for k in ARRAYS), faults=link_faults(scenario), block=block)
+
+    def source(start, stop):
+        ev = evaluate(scenario, start, stop)
+        return tuple(ev[k] for k in ARRAYS)
+    return Network.from_source(*args, scenario.simulation.n_steps, source, faults=link_faults(scenario),
+                               block=block)
