@@ -65,14 +65,17 @@ def _not_a_scenario(doc) -> str | None:
     return None
 
 
-def _load_doc(path: Path, shown: str, chain: tuple, where: Pos | None = None):
+def _load_doc(path: Path, shown: str, chain: tuple, where: Pos | None = None, read: list | None = None):
     """``(document, text, problems)`` for ``path`` with its ``extends`` chain merged in.
 
     ``where`` is the `extends` line that named ``path`` (None for the file given). A target
     that cannot be read or is not a scenario at all (e.g. /etc/passwd) is reported there, in
     one problem that says why and where in the target, without echoing the target's text.
+    ``read``: if given, the realpath of every file read is appended to it.
     """
     text, failure = _read(path, shown)
+    if read is not None and failure is None:
+        read.append(os.path.realpath(path))
 
     def at_extends(why):
         return None, None, [Problem(where.file, where.line, where.column, "extends",
@@ -117,7 +120,7 @@ def _load_doc(path: Path, shown: str, chain: tuple, where: Pos | None = None):
         return None, text, problems + [Problem(pos.file, pos.line, pos.column, "extends",
                                                f"more than {MAX_EXTENDS} levels of extends")]
     shown_base = os.path.join(os.path.dirname(shown), ext) if not os.path.isabs(ext) else ext
-    base_doc, _, base_problems = _load_doc(base, os.path.normpath(shown_base), chain + (real,), pos)
+    base_doc, _, base_problems = _load_doc(base, os.path.normpath(shown_base), chain + (real,), pos, read)
     if base_doc is None:
         return None, text, problems + base_problems
     return deep_merge(base_doc, doc), text, problems + base_problems
@@ -138,7 +141,8 @@ def _load(path, overrides: Iterable[str]) -> Scenario:
     if isinstance(overrides, str):
         overrides = [overrides]
     overrides = list(overrides)
-    doc, text, problems = _load_doc(path, shown, (os.path.realpath(path),))
+    read = []
+    doc, text, problems = _load_doc(path, shown, (os.path.realpath(path),), read=read)
     if doc is None:
         raise ScenarioError(problems)
     for n, ov in enumerate(overrides, start=1):
@@ -155,7 +159,7 @@ def _load(path, overrides: Iterable[str]) -> Scenario:
     if problems:
         raise ScenarioError(problems)
     # only now, for a valid document (whose size after alias expansion was checked)
-    return dataclasses.replace(scenario, effective_text=_effective_text(doc))
+    return dataclasses.replace(scenario, effective_text=_effective_text(doc), input_files=tuple(read))
 
 
 def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:

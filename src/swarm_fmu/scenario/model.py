@@ -160,11 +160,20 @@ class Simulation:
         return times(self.n_steps, self.h)
 
 
+#: output.pairs: which pairs theta_ij the /pairs topic and the end-of-run table carry
+PAIRS_MODES = ("all", "links", "none")
+#: output.pairs default: "all" up to this many satellites, "links" above (N(N-1)/2 pairs grow
+#: quadratically; the links of a ring or a random graph linearly)
+PAIRS_ALL_MAX_SATS = 16
+
+
 @dataclass(frozen=True)
 class Output:
     """Where the run is written; None = ``out/<scenario name>.mcap``."""
 
     path: str | None
+    #: "all" (every i < j), "links" (the pairs joined by a link, either way), "none"
+    pairs: str = "all"
 
 
 @dataclass(frozen=True)
@@ -187,6 +196,7 @@ class Scenario:
     sweep: object = None             #: sweep.Sweep: a grid / Monte Carlo over this scenario (None: one run)
     fmus: Mapping = field(default_factory=lambda: MappingProxyType({}), hash=False)   #: role -> fmus.FmuEntry
     components: tuple = ()           #: fmus.ComponentSpec: extra FMUs wired in by connections
+    input_files: tuple[str, ...] = ()  #: every file read (realpath): the file, then its extends chain
 
     def entry(self, role: str, sat_index: int | None = None):
         """The FmuEntry filling ``role`` (for satellite ``sat_index``), or None: the built-in FMU."""
