@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_fmu.analysis import pair_angles_deg_array, settling_time
+from swarm_fmu.mcaplog.writer import McapWriteError
 from swarm_fmu.network.make import make_network
 from swarm_fmu.wiring.check import FmuInterfaceError
 
@@ -99,6 +100,7 @@ class Outcome:
     log: Path | None            #: the final MCAP (<name>.mcap, .failed.mcap or .interrupted.mcap)
     wall_s: float
     interrupt: BaseException | None = None   #: the Interrupted / KeyboardInterrupt that stopped it
+    write_error: BaseException | None = None  #: the McapWriteError if the log could not be written
 
     @property
     def t_reached(self) -> float:
@@ -197,15 +199,21 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     try:
         if out is not None:
             rec = open_recorder(scenario, out, engine, extra_meta, plant)
+    except McapWriteError as e:        # the log cannot even be created: nothing was run
+        plant.close()
+        return Outcome("failed", write_error_message(e), summary, None,
+                       time.perf_counter() - t0, write_error=e)
     except BaseException:
         plant.close()
         raise
     sinks = ([McapSink(rec, scenario.simulation.log_every, scenario.simulation.n_steps,
                        extras=bool(getattr(plant, "extra_topics", ())))] if rec else [])
     sinks += [summary] + ([stop] if stop is not None else [])     # stop last: step k is logged
-    status, message, interrupt = "ok", "", None
+    status, message, interrupt, werr = "ok", "", None, None
     try:
         run(scenario, plant, network, sinks, progress)
+    except McapWriteError as e:        # disk full, I/O error, folder read-only: stop, keep what fits
+        status, message, werr = "failed", str(e), e
     except FmuError as e:
         status, message = "failed", str(e)
     except Interrupted as e:
@@ -220,10 +228,39 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
         final = None
         try:
             if rec is not None:
-                final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
+                try:
+                    final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
+                except McapWriteError as e:    # now, or raised again for the earlier one
+                    status, werr, final = "failed", e, e.kept
         finally:
             plant.close()              # an instance that went fatal is left alone (fmi.Instance)
-    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt)
+    if werr is not None:
+        message = write_error_message(werr, message if message != str(werr) else "")
+    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr)
+
+
+def write_error_message(e: McapWriteError, also: str = "") -> str:
+    """One line for a log that could not be written: which file, what, at what time, what is kept."""
+    def at(t_ns):
+        return f"t = {t_ns / 1e9:g} s" if t_ns is not None else "the start"
+    when = "before the first step" if e.t_ns is None else f"at {at(e.t_ns)}"
+    head = f"cannot write the log {e.path}: {e.doing} {e.file.name} failed {when}: {e.reason}"
+    if also:
+        head += f" (the run itself: {also})"
+    if e.kept is None:
+        tail = "nothing was kept" if e.doing != "creating" else "nothing was run or written"
+    elif e.kept.name.endswith(".part"):
+        tail = (f"the complete log stays in {e.kept} (the folder allows no rename or removal; the next run"
+                f" into {e.path.name} recovers it as {e.path.stem}.recovered.mcap)" if e.finalized else
+                f"the unfinished log {e.kept} could not be removed")
+    elif e.finalized and not e.steps_kept:
+        tail = f"partial log kept (no step fitted; its metadata and attachments only): {e.kept}"
+    elif e.finalized:
+        tail = f"partial log kept, up to {at(e.t_kept_ns)} ({e.steps_kept} logged steps): {e.kept}"
+    else:
+        tail = (f"partial log kept without its index (no room left; readable by a linear scan), up to"
+                f" {at(e.t_kept_ns)}: {e.kept}")
+    return f"{head}; {tail}"
 
 
 # ---- the reproduction's measures of one run -------------------------------------------------
