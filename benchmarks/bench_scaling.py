@@ -4,7 +4,8 @@
 Per N, the median of --repeats runs of --t-end simulated seconds of the master loop with the
 sinks swarm-run uses (MCAP every log_every steps, summary every step); plant construction and
 the end-of-run table are timed apart. The loop is split into: no sinks; the /pairs angles
-(all N(N-1)/2 pairs per logged step, analysis.pair_angles_deg, timed by wrapping it); the rest.
+(the pairs output.pairs selects: all N(N-1)/2 up to 16 satellites, the linked ones above;
+all-pairs mode analysis.pair_angles_deg, timed by wrapping it); the rest.
 Baseline: N = 4 in the same invocation; target N = 64 <= 20x N = 4.
 
 Run: .venv/bin/python benchmarks/bench_scaling.py [--repeats 3] [--t-end 2] [--sizes 4 16 64]
@@ -48,7 +49,8 @@ def one(n, t_end, tmp, sinks_on=True):
     plant, net = make_plant(sc, "fmu"), make_network(sc)
     build = time.perf_counter() - t0
     rec = McapRecorder(Path(tmp) / f"ring{n}.mcap", satellites=[s.name for s in sc.satellites],
-                       links=[(lk.sender_name, lk.receiver_name) for lk in sc.network.links])
+                       links=[(lk.sender_name, lk.receiver_name) for lk in sc.network.links],
+                       pairs=S.selected_pair_names(sc))   # output.pairs: "links" above 16 satellites
     summary = S.SummarySink(sc)
     timed = S.pair_angles_deg = _Timed(_ORIGINAL.setdefault("pairs", S.pair_angles_deg))
     sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary] if sinks_on else []

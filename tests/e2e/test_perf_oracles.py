@@ -97,3 +97,22 @@ def test_basilisk_hub_and_the_dynamics_fmu_agree_over_100_s(fmu_dir):
         fmu.freeInstance()
     assert switches >= 1                      # the shadow-set rule is exercised
     assert np.max(np.abs(np.array(ours) - bsk)) <= 1e-11
+
+
+@pytest.mark.parametrize("count, given, want, n_pairs", [
+    (4, None, "all", 6), (16, None, "all", 120), (17, None, "links", 17), (17, "all", "all", 136),
+    (64, None, "links", 64), (8, "links", "links", 8), (8, "none", "none", 0)])
+def test_output_pairs_selects_the_logged_and_tabled_pairs(tmp_path, count, given, want, n_pairs):
+    from swarm_fmu.mcaplog import McapRecorder
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.sinks import McapSink, SummarySink, selected_pair_names
+    sets = [f"satellites.generate.count={count}", "simulation.t_end=0.02"]
+    sc = load_scenario(ROOT / "scenarios" / "ring-64.yaml", sets + ([f"output.pairs={given}"] if given else []))
+    assert sc.output.pairs == want
+    names = selected_pair_names(sc)
+    assert len(names) == n_pairs and len(SummarySink(sc).table_pairs) == n_pairs
+    rec = McapRecorder(tmp_path / "x.mcap", satellites=[s.name for s in sc.satellites],
+                       links=[(l.sender_name, l.receiver_name) for l in sc.network.links], pairs=names)
+    assert list(rec.pair_names) == names
+    assert (McapSink(rec, 1, 2).pairs is None) == (want == "all")
+    rec.close("ok")

@@ -12,7 +12,7 @@ import numpy as np
 from .errors import ScenarioError
 from .fields import Checker, Field, lookup
 from . import fmus as fmu_entries
-from .model import TOP_KEYS, MANIFOLDS, Controller, Output, Reference, Satellite, Scenario, Simulation
+from .model import TOP_KEYS, MANIFOLDS, PAIRS_ALL_MAX_SATS, PAIRS_MODES, Controller, Output, Reference, Satellite, Scenario, Simulation
 from .network_check import build_network
 from .faults import build_faults
 from .generate import generate_satellites
@@ -265,9 +265,17 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
     sim = _simulation(ck, root)
     network = build_network(ck, root, sat_names, sim)
     f = root.child("output")
-    out_path = None
-    if f is not None and ck.mapping(f, ("path",)) and (g := f.child("path")) is not None and g.value is not None:
-        out_path = ck.string(g, expected="a file path, or null for out/<name>.mcap")
+    out_path, pairs = None, None
+    if f is not None and ck.mapping(f, ("path", "pairs")):
+        if (g := f.child("path")) is not None and g.value is not None:
+            out_path = ck.string(g, expected="a file path, or null for out/<name>.mcap")
+        if (g := f.child("pairs")) is not None and g.value is not None:
+            pairs = ck.string(g, expected=" | ".join(PAIRS_MODES))
+            if pairs is not None and pairs not in PAIRS_MODES:
+                ck.add(g, f"unknown output.pairs {pairs!r}", expected=" | ".join(PAIRS_MODES))
+                pairs = None
+    if pairs is None:       # the default: every pair for small swarms, the linked ones above
+        pairs = "all" if len(sats or ()) <= PAIRS_ALL_MAX_SATS else "links"
     faults = build_faults(ck, root, sat_names, sim)
     sweep = build_sweep(ck, root)
     own_fmus = fmu_entries.top_entries(ck, root)
@@ -286,7 +294,7 @@ def build_scenario(doc, root_field: Field, *, source_path, source_text, override
     if ck.problems or None in (name, description, network, sim, ref) or len(satellites) != len(sats):
         raise ScenarioError(ck.problems)  # empty: only values already reported while parsing
     return Scenario(name=name, description=description, satellites=tuple(satellites), reference=ref,
-                    network=network, simulation=sim, output=Output(path=out_path),
+                    network=network, simulation=sim, output=Output(path=out_path, pairs=pairs),
                     source_path=source_path, source_text=source_text,
                     warnings=tuple(str(w) for w in ck.warnings), overrides=tuple(overrides),
                     effective_text=effective_text, faults=faults, sweep=sweep, fmus=own_fmus,
