@@ -1,6 +1,7 @@
 """SIGINT and SIGTERM sent to a real, stepping `swarm-run` process: the MCAP is finalized with
 every step up to the interruption as <stem>.interrupted.mcap, exit 130 / 143, no traceback, and
 an existing good <stem>.mcap is untouched."""
+import os
 import signal
 import subprocess
 import sys
@@ -102,3 +103,74 @@ def test_an_ignored_sigint_stays_ignored():
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+# ---- start-up: a signal at any moment after main's first line (issue 13, class 7) ----------
+
+def _catches_sigterm(pid) -> bool:
+    """Whether the process has a handler for SIGTERM (/proc/PID/status SigCgt): main's first act."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+def _start_and_wait_for_main(args, timeout=60.0):
+    """Start swarm-run; return (process, seconds until main installed its SIGTERM handler)."""
+    t0 = time.monotonic()
+    proc = subprocess.Popen(SWARM_RUN + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
+    while not _catches_sigterm(proc.pid):
+        if proc.poll() is not None or time.monotonic() - t0 > timeout:
+            proc.kill()
+            raise AssertionError(f"main never installed its handler: {proc.communicate()}")
+        time.sleep(0.0005)
+    return proc, time.monotonic() - t0
+
+
+linux_proc = pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads /proc/PID/status")
+
+
+@linux_proc
+@pytest.mark.parametrize("delay", [0.0, 0.005, 0.02, 0.05, 0.1, 0.2, 0.3])
+@pytest.mark.parametrize("sig, code, what", [(signal.SIGINT, 130, "interrupted by SIGINT"),
+                                             (signal.SIGTERM, 143, "terminated by SIGTERM")])
+def test_a_signal_while_starting_is_its_exit_code_and_one_line(paper, tmp_path, sig, code, what, delay):
+    """Importing, loading, checking the output, setting up, running: always the code and one line."""
+    out = tmp_path / "x.mcap"
+    proc, _ = _start_and_wait_for_main([str(paper), "-q", "--engine", "direct", "-o", str(out),
+                                        "--set", "simulation.t_end=60"])
+    try:
+        time.sleep(delay)
+        assert proc.poll() is None
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    lines = [ln for ln in err.splitlines() if not ln.startswith("warning:")]   # the scenario's own
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and len(lines) == 1 and lines[0].startswith(f"swarm-run: {what}"), err
+    files = sorted(p.name for p in tmp_path.iterdir())
+    if "while starting" in lines[0]:
+        assert lines[0] == f"swarm-run: {what} while starting; nothing was run or written" and files == []
+    else:                                       # the run had begun: its log, finalized, no .part
+        assert files == ["x.interrupted.mcap"] and "partial log kept" in lines[0]
+
+
+@linux_proc
+def test_the_window_before_main_is_the_interpreters_start(paper, tmp_path):
+    """What no handler of ours can cover: from exec to main's first line (the interpreter,
+    site and its .pth files, this package's __init__s, swarm_run.py itself). Measured, bounded."""
+    times = []
+    for _ in range(5):
+        proc, t = _start_and_wait_for_main([str(paper), "--check"])
+        proc.communicate(timeout=60)
+        times.append(t)
+    print(f"exec -> main's SIGTERM handler: min {min(times) * 1e3:.0f} ms, max {max(times) * 1e3:.0f} ms")
+    assert min(times) < 1.0
