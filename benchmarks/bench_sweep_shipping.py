@@ -9,8 +9,11 @@ On a LocalCluster of 1 worker process (its own TMPDIR, so its FMU cache starts e
 - the log back, inline (the default below 64 MiB) and pulled in chunks (16 MiB): a worker task
   ``send_log`` on a copy of the run's own log, then the client's checked atomic write, minus
   the round trip of an empty task;
-- and end to end: the same run as ``swarm-run --scheduler`` makes it (shipped FMUs and
-  scenario, log sent back) against the baseline task.
+- end to end: the same run as ``swarm-run --scheduler`` makes it (shipped FMUs and
+  scenario, log sent back) against the baseline task;
+- and a sweep of ``--sweep-runs`` runs on a LocalCluster of 2 workers, as ``swarm-run`` makes it
+  (run_on_dask with the shipment, logs back) against the same tasks writing their logs in place
+  on shared paths (no shipment: what sweeps did before), in ABBA order, on the same cluster.
 
 Run: .venv/bin/python benchmarks/bench_sweep_shipping.py [--repeats 5] [--runs 3] [--t-end 100]
 """
@@ -33,6 +36,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--runs", type=int, default=3, help="100 s runs per way of making them")
     ap.add_argument("--t-end", type=float, default=100.0)
+    ap.add_argument("--sweep-runs", type=int, default=8, help="runs of the 2-worker sweep (0: skip it)")
+    ap.add_argument("--sweep-repeats", type=int, default=2)
     args = ap.parse_args(argv)
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_fmus.build import ensure_built
@@ -111,6 +116,7 @@ def main(argv=None):
             t_chunks = [ship_back({"mode": "return", "inline_max": 0}) - rt for _ in range(args.repeats)]
         finally:
             stop(client, cluster)
+        sweep = sweep_ab(args, tmp, fmu_paths) if args.sweep_runs else None
 
     med = statistics.median
     run_s = med(w_base)
@@ -132,10 +138,47 @@ def main(argv=None):
     out_base = med([a - b for a, b in zip(t_base, w_base)])
     print(f"  outside the run itself (submit to log written, minus the worker's run time):"
           f" {out_e2e * 1e3:.1f} ms as a sweep makes it, {out_base * 1e3:.1f} ms baseline")
+    if sweep is not None:
+        shipped_s, in_place_s = med(sweep["shipped"]), med(sweep["in place"])
+        print(f"  sweep of {args.sweep_runs} runs on 2 workers: {shipped_s:.2f} s shipped vs {in_place_s:.2f} s"
+              f" in place ({100 * (shipped_s / in_place_s - 1):+.1f} %)   samples "
+              + ", ".join(f"{a:.2f}/{b:.2f}" for a, b in zip(sweep["shipped"], sweep["in place"])))
     worst = (fm + max(li, lc)) / run_s
     print(f"  shipping = (FMUs + log) / run = {100 * (fm + li) / run_s:.2f} % inline, {100 * worst:.2f} % chunked"
           f" (target <= {100 * TARGET:g} %, FMUs counted whole for one run): {'PASS' if worst <= TARGET else 'FAIL'}")
     return 0
+
+
+def sweep_ab(args, tmp: Path, fmu_paths):
+    """Seconds of a sweep on a 2-worker LocalCluster: {"shipped": [...], "in place": [...]}."""
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.sweep import plan_sweep, shipped, tasks_for
+    from swarm_fmu_runner.sweep import ship
+    from swarm_fmu_runner.sweep.dask import connect, run_on_dask, stop
+    from swarm_fmu_runner.sweep.output import LocalOutput
+    sc = load_scenario(MC, [f"sweep.runs={args.sweep_runs}", f"simulation.t_end={args.t_end}"])
+    planner, plans = plan_sweep(sc)
+    session = connect(None, 2)
+    times = {"shipped": [], "in place": []}
+    try:
+        for k in range(args.sweep_repeats):
+            for way in (("shipped", "in place") if k % 2 else ("in place", "shipped")):   # ABBA...
+                out = LocalOutput(tmp / f"sweep-{way.replace(' ', '-')}-{k}")
+                out.mkdir()
+                tasks = tasks_for(sc, planner, plans, out, "fmu", fmu_paths)
+                shipment = None
+                if way == "shipped":
+                    shipment = {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc)}
+                    tasks = shipped(tasks, shipment, {"mode": "return", "inline_max": ship.log_limits()[0]})
+                rows = []
+                t0 = time.perf_counter()
+                run_on_dask(tasks, lambda row, size=None: rows.append(row), session=session, output=out,
+                            shipment=shipment)
+                times[way].append(time.perf_counter() - t0)
+                assert len(rows) == len(tasks) and all(r["status"] == "ok" for r in rows), rows
+    finally:
+        stop(session.client, session.cluster)
+    return times
 
 
 if __name__ == "__main__":
