@@ -96,3 +96,30 @@ def test_a_file_url_on_a_local_cluster(sweep_file, fmu_dir, tmp_path, swarm_run)
     for name in df["mcap"]:
         assert _valid((tmp_path / "store" / name).read_bytes()) > 0
     assert not list((tmp_path / "store").glob(".*"))
+
+
+def test_the_shipped_scenario_text_loads_as_the_file_does(sweep_file, tmp_path):
+    """What a worker loads (loader.merged_text: extends merged, no --set) plus the run's
+    overrides is the scenario the file gives with them."""
+    from swarm_fmu.scenario.loader import load_scenario, merged_text
+    from swarm_fmu_runner.sweep import plan_sweep
+    from swarm_fmu_runner.sweep.worker import _load
+    from swarm_fmu_runner.sweep.ship import install_scenario, pack_scenario
+    path = sweep_file(SWEEP + "grid: {controller.a: [0.6, 1.2]}\n", t_end=0.3)
+    sc = load_scenario(path, ["simulation.log_every=5", "sweep.runs=2"])
+    assert "extends" not in merged_text(path)
+    planner, plans = plan_sweep(sc)
+    shipped = pack_scenario(sc)
+    install_scenario(shipped)
+    for p in plans:
+        overrides = planner.overrides(p)
+        here = load_scenario(path, overrides)
+        there = _load({"scenario": shipped["hash"], "overrides": overrides})
+        assert there.effective_text == here.effective_text
+        assert (there.source_path, there.source_text, there.overrides) == (here.source_path, here.source_text,
+                                                                         here.overrides)
+    from swarm_fmu.scenario.errors import ScenarioError
+    with pytest.raises(ScenarioError) as exc:          # a problem is located as the client would
+        _load({"scenario": shipped["hash"], "overrides": ["controller.alpha=2", "simulation.h=-1"]})
+    files = {p.file for p in exc.value.problems}
+    assert "controller.alpha" in str(exc.value) and not any("merged.yaml" in f for f in files)
