@@ -54,11 +54,11 @@ from .faults import Carry, LinkFaults, fold
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
 PYTHON_MAX_LINKS = 56
 
-#: grid steps per block of precomputed tables. A block takes about 90 L + 8 n bytes per step
-#: while it is in force (plus the next block's delays and weights, 40 L per step, evaluated
-#: one block ahead to size the history); smaller blocks only cost one evaluation of the
-#: link expressions per block (see benchmarks/bench_memory.py).
-BLOCK_STEPS = 16_384
+#: grid steps per block of precomputed tables. Preparing a block takes about 1.3 kB per step
+#: and link-dozen at its peak (paper.yaml: 5 MB for 4096 steps, 21 MB for 16384), a block's
+#: tables in force about 45 L + 8 n bytes per step; from 1024 steps on, the preparation costs
+#: the same per step whatever the block (measured: benchmarks/bench_memory.py --blocks).
+BLOCK_STEPS = 4096
 
 
 def _grid_indices(delay_eff: np.ndarray, h: float, start: int = 0):
@@ -280,6 +280,7 @@ class Network:
         """Precompute block b's tables; called before step b * block is pushed."""
         B, L, n = self._B, self.n_links, self.n_sats
         start, stop = b * B, min((b + 1) * B, self.n_steps + 1)
+        self._clamped = self._delay = self._K = self._idx = self._F = self._faults = None  # the old block's
         raw = self._raw(b)
         forced = self._in_force(raw, start)
         if b >= self._stat_blocks:

@@ -68,5 +68,12 @@ def make_network(scenario, tables: dict | None = None, *, block: int = BLOCK_STE
     def source(start, stop):
         ev = evaluate(scenario, start, stop)
         return tuple(ev[k] for k in ARRAYS)
-    return Network.from_source(*args, scenario.simulation.n_steps, source, faults=link_faults(scenario),
-                               block=block)
+
+    def delays(start, stop):           # the delays alone (Link.evaluate's), to size the history
+        t = times(scenario.simulation.n_steps, scenario.simulation.h, start, stop)
+        out = np.empty((t.size, len(links)))
+        for col, l in enumerate(links):
+            out[:, col] = l.delay.evaluate(t, i=float(l.receiver + 1), j=float(l.sender + 1))
+        return out
+    return Network.from_source(*args, scenario.simulation.n_steps, source, delays=delays,
+                               faults=link_faults(scenario), block=block)
