@@ -25,7 +25,7 @@ from .fmi import FmuError
 from .master import Progress, run
 from .signals import Interrupted
 from .plant import Plant
-from .sinks import McapSink, SummarySink
+from .sinks import McapSink, SummarySink, selected_pair_names
 
 
 class DirectEngineRefused(FmuInterfaceError):
@@ -174,7 +174,7 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
                         links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                         metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
-                        components=getattr(plant, "extra_topics", ()))
+                        components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
