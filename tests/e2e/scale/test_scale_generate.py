@@ -155,6 +155,7 @@ def test_ring_64_runs_on_both_engines(tmp_path, fmu_dir):
                      "--fmu-dir", str(fmu_dir)]) == 0
     from swarm_fmu import read_mcap
     a, b = read_mcap(tmp_path / "direct.mcap"), read_mcap(tmp_path / "fmu.mcap")
-    assert len(a["/pairs"].columns) == 64 * 63 // 2
+    assert len(a["/pairs"].columns) == 64              # output.pairs defaults to the linked pairs above 16 satellites
+    assert set(a["/pairs"].columns) >= {"sat1-sat2", "sat1-sat64", "sat63-sat64"}
     np.testing.assert_allclose(a["/sat/sat64/state"]["theta_err_deg"], b["/sat/sat64/state"]["theta_err_deg"],
                                rtol=1e-9)
