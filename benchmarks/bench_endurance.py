@@ -22,7 +22,7 @@ def worker_rss():
 
 
 def pool_counters():
-    from swarm_fmu_runner import sweep_worker
+    from swarm_fmu_runner.sweep import worker as sweep_worker
     return [(p.created, p.reused, p.dropped) for p in sweep_worker._POOLS.values()]
 
 
