@@ -50,24 +50,25 @@ def _same(a: Path, b: str) -> bool:
         return False
 
 
-def check_output(out, inputs=(), what: str = "the log") -> str | None:
+def check_output(out, inputs=(), what: str = "the log", shown=None) -> str | None:
     """Why a run cannot write its log to ``out`` (None if it can), checked before the run:
     not one of ``inputs`` ((file, what it is), e.g. input_files()) (nor are its .failed / .interrupted names), not a folder or other
     non-regular file, and a file of its name can be created where it goes (tried and removed:
     /proc, a read-only or immutable folder, a name too long). Creates nothing that stays."""
     from swarm_fmu.mcaplog.writer import probe_path
     out = Path(out)
+    where_to = shown if shown is not None else out
     for target in (out, out.with_name(f"{out.stem}.failed.mcap"), out.with_name(f"{out.stem}.interrupted.mcap")):
         for f, role in inputs:
             if _same(target, f):
                 tail = "" if target == out else f" (a failed or interrupted run writes {target.name})"
-                return f"cannot write {what} to {out}: {f} is {role}, which a run would replace{tail}"
+                return f"cannot write {what} to {where_to}: {f} is {role}, which a run would replace{tail}"
     try:
         probe_path(out)
     except OSError as e:
         where = f" ({e.filename})" if e.filename and str(e.filename) not in (str(out), str(e.strerror)) \
             and str(e.filename) not in str(e.strerror) else ""
-        return f"cannot write {what} to {out}: {e.strerror or e}{where}"
+        return f"cannot write {what} to {where_to}: {e.strerror or e}{where}"
     return None
 
 
@@ -83,4 +84,4 @@ def check_sweep_output(scenario, override=None) -> str | None:
             if _same(folder, f):
                 return f"cannot write the sweep to {folder}: it is {role}, not a folder"
         return f"cannot write the sweep to {folder}: it is a file, not a folder"
-    return check_output(folder / "summary.csv", input_files(scenario), what="the sweep")
+    return check_output(folder / "summary.csv", input_files(scenario), what="the sweep", shown=folder)

@@ -217,3 +217,22 @@ def test_sigkill_leaves_a_part_that_the_next_run_removes(tmp_path, paper):
     [line] = said(r["next_err"])
     assert line.startswith(f"swarm-run: removed {tmp_path / 'mnt' / part} (") and "that was killed" in line
     assert r["next_files"] == ["r.mcap"]
+
+
+@pytest.mark.parametrize("target, why", [("montecarlo.yaml", "it is the scenario file, not a folder"),
+                                         ("paper.yaml", "it is a file the scenario extends, not a folder"),
+                                         ("/proc/sweep", "cannot create a file in /proc")])
+def test_sweep_folder_checked_before_the_sweep(tmp_path, target, why):
+    d = tmp_path / "sc"
+    d.mkdir()
+    for f in ("montecarlo.yaml", "paper.yaml"):
+        shutil.copy(ROOT / "scenarios" / f, d / f)
+    out = target if target.startswith("/") else str(d / target)
+    before = listing(d)
+    p = subprocess.run(SWARM_RUN + [str(d / "montecarlo.yaml"), "-o", out, "-q", "--workers", "0"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    [line] = said(p.stderr)
+    assert line == f"swarm-run: cannot write the sweep to {out}: {why}" + (
+        ": No such file or directory" if target.startswith("/proc") else "") + "; nothing was run or written."
+    assert listing(d) == before
