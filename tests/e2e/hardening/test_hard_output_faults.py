@@ -8,7 +8,9 @@ and a run killed with SIGKILL. Without mount rights these are skipped; the same 
 injected in tests/lib/mcaplog/test_mcap_write_errors.py.
 """
 import json
+import os
 import shutil
+import tempfile
 import subprocess
 import sys
 import textwrap
@@ -90,8 +92,12 @@ def test_remake_into_its_own_log_is_refused(scenarios, tmp_path):
 def _can_mount():
     if shutil.which("unshare") is None:
         return False
-    p = subprocess.run(["unshare", "-m", "sh", "-c", "mount -t tmpfs -o size=64k tmpfs /mnt 2>/dev/null"
-                        " || mount -t tmpfs -o size=64k tmpfs /tmp"], capture_output=True, timeout=30)
+    probe = tempfile.mkdtemp(prefix="swarm_fmu_mount_probe_")
+    try:                               # a private mount namespace: nothing outside sees the tmpfs
+        p = subprocess.run(["unshare", "-m", "mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", probe],
+                           capture_output=True, timeout=30)
+    finally:
+        os.rmdir(probe)
     return p.returncode == 0
 
 
