@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from swarm_fmu.network import PYTHON_MAX_LINKS, Network
+from swarm_fmu.network import Network
+from swarm_fmu.network.block import PYTHON_MAX_LINKS
 
 H = 0.01  # s
 

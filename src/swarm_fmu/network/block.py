@@ -54,10 +54,9 @@ from .faults import Carry, LinkFaults, fold
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
 PYTHON_MAX_LINKS = 56
 
-#: grid steps per block of precomputed tables. Preparing a block takes about 1.3 kB per step
-#: and link-dozen at its peak (paper.yaml: 5 MB for 4096 steps, 21 MB for 16384), a block's
-#: tables in force about 45 L + 8 n bytes per step; from 1024 steps on, the preparation costs
-#: the same per step whatever the block (measured: benchmarks/bench_memory.py --blocks).
+#: grid steps per block of precomputed tables. Preparing a block peaks near 1.3 kB per step
+#: for paper.yaml's 12 links (5 MB for 4096 steps, 21 MB for 16384); from about 1024 steps on,
+#: the preparation costs the same per step whatever the block (benchmarks/bench_memory.py --blocks).
 BLOCK_STEPS = 4096
 
 
@@ -76,6 +75,10 @@ def _whole(arrays):
     return lambda start, stop: tuple(a[start:stop] for a in arrays)
 
 
+class _Stats:
+    """What the warnings and clamp_count say so far (Network._accumulate)."""
+
+
 class Network:
     """Per-link delay lines and weights of a swarm, stepped by the master.
 
@@ -92,11 +95,12 @@ class Network:
     faults : :class:`~swarm_fmu.network.faults.LinkFaults` or None.
     block : grid steps per block of precomputed tables (default BLOCK_STEPS).
 
-    Memory: the tables of one block of grid steps (about 90 L + 8 n bytes per step, faults
-    included), the next block's delays and weights, and the history of s as a ring of R
-    steps (24 n bytes a step with numpy, ~140 n as Python tuples), R = 1 + the most steps
-    back any reading of the current or next block needs; plus 2 L held samples. Nothing
-    grows with n_steps (but the arrays given to the constructor, which it slices).
+    Memory: the tables of one block of grid steps (41 L + 8 n bytes per step, 11 L more with
+    faults; preparing a block peaks near 1.3 kB per step for L = 12), and the history of s
+    as a ring of R steps (24 n bytes a step with numpy, ~140 n as Python tuples), R = 1 + the
+    most steps back any reading on the grid goes (the constructor reads every block's delays
+    once to find it; a single block keeps every step), plus 2 L held samples. Nothing else
+    grows with n_steps (but arrays given to the constructor, which it only slices).
     """
 
     def __init__(self, n_sats, senders, receivers, h, delay, k_i, k_j, k_s, *, backend="auto",
@@ -164,21 +168,22 @@ class Network:
         self.n_steps = int(n_steps)
         self.backend = backend if backend != "auto" else (
             "python" if L <= PYTHON_MAX_LINKS else "numpy")
-        self._source, self._checked, self._fault_spec = source, checked, faults
+        self._input, self._fault_spec = (source, checked), faults
         self._B = int(block)
         self._n_blocks = -(-(self.n_steps + 1) // self._B)
         self._rcv_list = rcv.tolist()
-        self._names = [f"link {a + 1}->{b + 1}" for a, b in zip(snd.tolist(), rcv.tolist())]  # 1-based
 
         # --- what the warnings and clamp_count say, accumulated block by block ---
-        self._stat_blocks = 0                      # blocks accumulated so far
-        self._stat_prev = None                     # last two clamped delay rows (as written) so far
-        self._clamp_w = np.zeros(L, dtype=np.int64)     # delay < 0 as written
-        self._clamp_eff = np.zeros(L, dtype=np.int64)   # delay (+ jitter) < 0
-        self._ks_off = np.zeros(L, dtype=np.int64)      # k_s != 0 where k_j == 0
-        self._gmax = np.full(L, -np.inf)           # largest dT/dt, its step, first step >= 1
-        self._gmax_k = np.zeros(L, dtype=np.int64)
-        self._g1_k = np.full(L, -1, dtype=np.int64)
+        self._stats = st = _Stats()                # (few attributes on self: faster lookups)
+        st.names = [f"link {a + 1}->{b + 1}" for a, b in zip(snd.tolist(), rcv.tolist())]  # 1-based
+        st.stat_blocks = 0                         # blocks accumulated so far
+        st.stat_prev = None                        # last two clamped delay rows (as written) so far
+        st.clamp_w = np.zeros(L, dtype=np.int64)   # delay < 0 as written
+        st.clamp_eff = np.zeros(L, dtype=np.int64)  # delay (+ jitter) < 0
+        st.ks_off = np.zeros(L, dtype=np.int64)    # k_s != 0 where k_j == 0
+        st.gmax = np.full(L, -np.inf)              # largest dT/dt, its step, first step >= 1
+        st.gmax_k = np.zeros(L, dtype=np.int64)
+        st.g1_k = np.full(L, -1, dtype=np.int64)
 
         # --- the history of s: 2 L held samples, then a ring of R steps of n senders ---
         self._P = 2 * L                            # row 2 l: link l's held i0 sample, 2 l + 1: i1
@@ -200,8 +205,9 @@ class Network:
     def _raw(self, b: int):
         """Block b's tables as given, validated, with the jitter drawn: (d, k_i, k_j, k_s, jitter)."""
         start, stop = b * self._B, min((b + 1) * self._B, self.n_steps + 1)
-        arrs = [np.asarray(a, dtype=float) for a in self._source(start, stop)]
-        if not self._checked:
+        source, checked = self._input
+        arrs = [np.asarray(a, dtype=float) for a in source(start, stop)]
+        if not checked:
             shape = (stop - start, self.n_links)
             for name, a in zip(("delay", "k_i", "k_j", "k_s"), arrs):
                 if a.shape != shape:
@@ -242,12 +248,12 @@ class Network:
         clamped_w, delay_w, clamped, _ = forced
         kj, ks = raw[2], raw[3]
         start = b * self._B
-        self._clamp_w += clamped_w.sum(axis=0)
-        self._clamp_eff += clamped.sum(axis=0)
-        self._ks_off += np.count_nonzero((kj == 0) & (ks != 0), axis=0)
+        self._stats.clamp_w += clamped_w.sum(axis=0)
+        self._stats.clamp_eff += clamped.sum(axis=0)
+        self._stats.ks_off += np.count_nonzero((kj == 0) & (ks != 0), axis=0)
         # np.gradient on the whole grid, a block at a time: a block's last row waits for the
         # next block's first (the rows kept from before are the grid's rows start - 2, start - 1)
-        seg = delay_w if self._stat_prev is None else np.concatenate([self._stat_prev, delay_w])
+        seg = delay_w if self._stats.stat_prev is None else np.concatenate([self._stats.stat_prev, delay_w])
         if self.n_steps >= 1 and self.n_links:
             p = seg.shape[0] - delay_w.shape[0]
             lo, hi = max(p - 1, 0), seg.shape[0] - (b < self._n_blocks - 1)
@@ -255,18 +261,18 @@ class Network:
                 grad = np.gradient(seg, self.h, axis=0)[lo:hi]
                 k0, cols = start - p + lo, np.arange(self.n_links)
                 m = np.argmax(grad, axis=0)
-                better = grad[m, cols] > self._gmax
-                self._gmax = np.where(better, grad[m, cols], self._gmax)
-                self._gmax_k = np.where(better, k0 + m, self._gmax_k)
+                better = grad[m, cols] > self._stats.gmax
+                self._stats.gmax = np.where(better, grad[m, cols], self._stats.gmax)
+                self._stats.gmax_k = np.where(better, k0 + m, self._stats.gmax_k)
                 ge = grad >= 1.0
-                new = ge.any(axis=0) & (self._g1_k < 0)
-                self._g1_k = np.where(new, k0 + np.argmax(ge, axis=0), self._g1_k)
-        self._stat_prev = seg[-2:].copy()
-        self._stat_blocks = b + 1
+                new = ge.any(axis=0) & (self._stats.g1_k < 0)
+                self._stats.g1_k = np.where(new, k0 + np.argmax(ge, axis=0), self._stats.g1_k)
+        self._stats.stat_prev = seg[-2:].copy()
+        self._stats.stat_blocks = b + 1
 
     def _stats_all(self):
         """Accumulate the blocks the run has not reached yet (for warnings, clamp_count)."""
-        for b in range(self._stat_blocks, self._n_blocks):
+        for b in range(self._stats.stat_blocks, self._n_blocks):
             raw = self._raw(b)
             self._accumulate(b, raw, self._in_force(raw, b * self._B))
 
@@ -283,7 +289,7 @@ class Network:
         self._clamped = self._delay = self._K = self._idx = self._F = self._faults = None  # the old block's
         raw = self._raw(b)
         forced = self._in_force(raw, start)
-        if b >= self._stat_blocks:
+        if b >= self._stats.stat_blocks:
             self._accumulate(b, raw, forced)
         _, ki, kj, ks, _ = raw
         clamped, delay = forced[2], forced[3]
@@ -390,7 +396,7 @@ class Network:
         """
         if k != self._next - 1:
             self._check_past(k)
-        r = self._row(k, "coordination")
+        r = k - self._start      # the block in force holds the last pushed step (and, one block: all)
         if self.backend == "numpy":
             return self._rows_numpy(r)
         H = self._hist
@@ -481,7 +487,7 @@ class Network:
 
         About the whole grid: blocks the run has not reached yet are evaluated for it."""
         self._stats_all()
-        return self._clamp_eff.copy()
+        return self._stats.clamp_eff.copy()
 
     @property
     def warnings(self) -> list[str]:
@@ -491,15 +497,15 @@ class Network:
         whole grid: blocks the run has not reached yet are evaluated for it."""
         self._stats_all()
         out, size, h = [], self.n_steps + 1, self.h
-        for l, name in enumerate(self._names):
-            c = int(self._clamp_w[l])
+        for l, name in enumerate(self._stats.names):
+            c = int(self._stats.clamp_w[l])
             if c:
                 out.append(f"{name}: delay < 0 on {c} of {size} grid steps, clamped to 0 s")
-            if self._g1_k[l] >= 0:
-                t_max, first = float(self._gmax_k[l]) * h, float(self._g1_k[l]) * h
-                out.append(f"{name}: dT/dt reaches {self._gmax[l]:.4g} at t={t_max:.6g} s "
+            if self._stats.g1_k[l] >= 0:
+                t_max, first = float(self._stats.gmax_k[l]) * h, float(self._stats.g1_k[l]) * h
+                out.append(f"{name}: dT/dt reaches {self._stats.gmax[l]:.4g} at t={t_max:.6g} s "
                            f"(>= 1 from t={first:.6g} s; Theorem 1 needs dT/dt < 1)")
-            c = int(self._ks_off[l])
+            c = int(self._stats.ks_off[l])
             if c:
                 out.append(f"{name}: k_s != 0 on {c} grid steps where k_j = 0; ignored (link off)")
         return out
