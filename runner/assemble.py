@@ -9,6 +9,7 @@ the run).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -16,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_fmu.analysis import pair_angles_deg_array, settling_time
 from swarm_fmu.mcaplog.writer import McapWriteError
 from swarm_fmu.network.make import make_network
 from swarm_fmu.wiring.check import FmuInterfaceError
@@ -25,7 +25,7 @@ from .fmi import FmuError
 from .master import Progress, run
 from .signals import Interrupted
 from .plant import Plant
-from .sinks import McapSink, SummarySink, selected_pair_names
+from .sinks import FLOOR_WINDOW_S, McapSink, SummarySink, floor_measures, selected_pair_names
 
 
 class DirectEngineRefused(FmuInterfaceError):
@@ -194,7 +194,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
         if plant is not None:
             plant.close()
         raise SetupError(str(e)) from e
-    summary = SummarySink(scenario)
+    summary = SummarySink(scenario, keep_series=False)     # online: memory flat in t_end
     rec = None
     try:
         if out is not None:
@@ -265,16 +265,18 @@ def write_error_message(e: McapWriteError, also: str = "") -> str:
 
 # ---- the reproduction's measures of one run -------------------------------------------------
 
-FLOOR_WINDOW_S = 10.0   #: the floor is the max error over [t_end - 10 s, t_end]
+#: FLOOR_WINDOW_S (runner/sinks.py): the floor is the max error over [t_end - 10 s, t_end]
 
 
-def _measures(t, err, tolerances, floor_from):
-    tail = err[t >= floor_from]
-    return {"settling": {repr(float(tol)): settling_time(t, err, tol) for tol in tolerances},
-            "final_deg": float(err[-1]), "floor_deg": float(np.max(tail)) if tail.size else math.nan,
-            "floor_median_deg": float(np.median(tail)) if tail.size else math.nan,
-            "peak_deg_after_1s": float(np.max(err[t >= 1.0])) if np.any(t >= 1.0) else math.nan,
-            "iae_deg_s": float(np.sum(0.5 * (err[1:] + err[:-1]) * np.diff(t))) if err.size > 1 else 0.0}
+def _measures(acc, c, tolerances, fmax, fmed):
+    """Column c of SummarySink.accumulators() as run_case reports it (the whole-series formulas:
+    settling_time per tolerance, err[-1], max and median of the floor window, max over t >= 1 s,
+    the trapezoid's np.sum)."""
+    return {"settling": {repr(float(tol)): (None if math.isinf(x) else float(x))
+                         for tol, x in zip(tolerances, acc["settling"][:, c])},
+            "final_deg": float(acc["final"][c]), "floor_deg": float(fmax[c]),
+            "floor_median_deg": float(fmed[c]), "peak_deg_after_1s": float(acc["peak_after_1s"][c]),
+            "iae_deg_s": float(acc["iae"][c])}
 
 
 def run_case(scenario_path, overrides=(), out: Path | None = None, engine: str = "direct",
@@ -291,22 +293,26 @@ def run_case(scenario_path, overrides=(), out: Path | None = None, engine: str =
     sc = load_scenario(scenario_path, overrides=list(overrides))
     sim = sc.simulation
     tolerances = tuple(tolerances or sim.tolerances_deg)
-    res = execute(sc, Path(out) if out is not None else None, engine)
+    if not floor_window <= FLOOR_WINDOW_S:
+        raise ValueError(f"floor_window {floor_window!r} s: the summary keeps the last {FLOOR_WINDOW_S:g} s")
+    # the summary's accumulators are made per tolerance: run with the ones asked for
+    sc_run = dataclasses.replace(sc, simulation=dataclasses.replace(sim, tolerances_deg=tolerances))
+    res = execute(sc_run, Path(out) if out is not None else None, engine)
     if res.interrupt is not None:
         raise res.interrupt
     status = "ok" if res.status == "ok" else f"failed: {res.message}"
     summary = res.summary
     n = summary.steps
-    t = summary.t[:n]
-    floor_from = sim.t_end - floor_window
+    acc = summary.accumulators()
+    fmax, fmed = floor_measures(acc, sim.t_end - floor_window)
     sats = {}
     for i, name in enumerate(summary.names):
-        m = _measures(t, summary.theta[:n, i], tolerances, floor_from)
+        m = _measures(acc, i, tolerances, fmax, fmed)
         m["saturated_share"] = summary.saturated[i] / max(n, 1)
         m["peak_torque_cmd"] = summary.peak[i]
         sats[name] = m
-    theta_ij = pair_angles_deg_array(summary.sigma[:n])
-    pairs = {p: _measures(t, theta_ij[:, j], tolerances, floor_from) for j, p in enumerate(summary.pairs)}
+    N = len(summary.names)
+    pairs = {p: _measures(acc, N + j, tolerances, fmax, fmed) for j, p in enumerate(summary.table_pairs)}
     return {"scenario": sc.name, "overrides": list(overrides), "h": sim.h, "t_end": sim.t_end,
             "engine": engine, "status": status, "warnings": list(sc.warnings), "steps": n,
             "wall_s": res.wall_s, "tolerances": [float(x) for x in tolerances], "satellites": sats,

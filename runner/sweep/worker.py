@@ -24,10 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_fmu.analysis import relative_angle_deg
-
-from swarm_fmu.analysis import settling_times
-
 from ..fmi import Fmu, Instance
 from ..plant_fmu import FmuPlant
 from ..signals import deferred_signals
@@ -117,29 +113,30 @@ class PooledFmuPlant(FmuPlant):
 # ---- measures --------------------------------------------------------------------------------
 
 def measure(summary, tolerances) -> dict:
-    """Worst-over-the-swarm measures of one run from its SummarySink (every step)."""
+    """Worst-over-the-swarm measures of one run from its SummarySink's accumulators (every
+    step; the pairs are the sink's, output.pairs). `tolerances`: the sink's, in any order."""
     n = summary.steps
-    t, theta, sig = summary.t[:n], summary.theta[:n], summary.sigma[:n]
-    N = theta.shape[1]
-    err = {tol: float(np.max(settling_times(t, theta, tol))) for tol in tolerances}
+    acc = summary.accumulators()
+    N, tols = len(summary.names), list(summary.tolerances)
+    settle = {tol: acc["settling"][tols.index(tol)] for tol in tolerances}
+    final = acc["final"]
+    err = {tol: float(np.max(settle[tol][:N])) for tol in tolerances}
     pair = {tol: 0.0 for tol in tolerances}
     final_pair = 0.0
-    ii, jj = np.triu_indices(N, k=1)
-    for c in range(0, ii.size, PAIR_CHUNK):
-        a, b = ii[c:c + PAIR_CHUNK], jj[c:c + PAIR_CHUNK]
-        ang = relative_angle_deg(sig[:, a], sig[:, b])           # (steps, chunk), pair order i < j
-        final_pair = max(final_pair, float(np.max(ang[-1])))
+    n_pairs = final.size - N
+    for c in range(N, final.size, PAIR_CHUNK):                   # chunks as the whole-series code
+        final_pair = max(final_pair, float(np.max(final[c:c + PAIR_CHUNK])))
         for tol in tolerances:
-            pair[tol] = max(pair[tol], float(np.max(settling_times(t, ang, tol))))
+            pair[tol] = max(pair[tol], float(np.max(settle[tol][c:c + PAIR_CHUNK])))
     out = {}
     for tol in tolerances:
         out[f"settle_{tol:g}deg"] = max(err[tol], pair[tol])
     for tol in tolerances:
         out[f"settle_err_{tol:g}deg"] = err[tol]
     for tol in tolerances:
-        out[f"settle_pair_{tol:g}deg"] = pair[tol] if ii.size else math.nan
-    out["final_err_deg"] = float(np.max(theta[-1]))
-    out["final_pair_deg"] = final_pair if ii.size else math.nan
+        out[f"settle_pair_{tol:g}deg"] = pair[tol] if n_pairs else math.nan
+    out["final_err_deg"] = float(np.max(final[:N]))
+    out["final_pair_deg"] = final_pair if n_pairs else math.nan
     out["peak_torque"] = float(max(summary.peak))
     out["saturated_share"] = float(max(summary.saturated)) / max(n, 1)
     return out

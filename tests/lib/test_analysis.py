@@ -69,11 +69,21 @@ def test_hold_default_and_rule_text():
 
 
 def _fake_summary(t, theta):
-    """What SummarySink keeps, for two satellites at a fixed attitude (theta_ij = 0)."""
-    n = len(t)
-    return SimpleNamespace(steps=n, t=t, theta=theta, sigma=np.zeros((n, 2, 3)), names=["a", "b"],
-                           pairs=["a-b"], tolerances=(1.0,), peak=[0.0, 0.0], peak_applied=[0.0, 0.0],
-                           saturated=[0, 0])
+    """A SummarySink fed `theta` (steps, 2) as two satellites at a fixed attitude (theta_ij = 0):
+    paper.yaml's first two satellites (the others at theta = 0), one tolerance, 1 deg."""
+    from pathlib import Path
+    from swarm_fmu.scenario import load_scenario
+    from swarm_fmu_runner.sinks import SummarySink
+    paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper.yaml"
+    sc = load_scenario(paper, [f"simulation.t_end={float(t[-1])!r}", f"simulation.h={float(t[1] - t[0])!r}",
+                               "simulation.tolerances_deg=[1.0]"])
+    sink = SummarySink(sc, keep_series=False)
+    plant = SimpleNamespace(out=[np.zeros(13) for _ in sc.satellites], x=[np.zeros(6) for _ in sc.satellites])
+    for k in range(len(t)):
+        for i in range(2):
+            plant.out[i][12] = theta[k, i]
+        sink(k, t[k], plant, None, None)
+    return sink
 
 
 def test_every_caller_applies_the_hold():
@@ -89,4 +99,4 @@ def test_every_caller_applies_the_hold():
     assert rows[0]["settling"] == [None] and rows[1]["settling"] == [pytest.approx(4.99)]
     assert math.isinf(measure(s, (1.0,))["settle_1deg"])
     theta[:995, 0] = 0.0
-    assert measure(s, (1.0,))["settle_1deg"] == pytest.approx(4.99)
+    assert measure(_fake_summary(t, theta), (1.0,))["settle_1deg"] == pytest.approx(4.99)
