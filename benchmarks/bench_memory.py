@@ -1,18 +1,19 @@
 """Peak memory of a run as t_end grows: flat in t_end is the target.
 
-    .venv/bin/python benchmarks/bench_memory.py [--long] [--blocks]
+    .venv/bin/python benchmarks/bench_memory.py [--long | --1e7 | --t-end T] [--blocks]
 
 Runs ``swarm-run scenarios/paper.yaml --engine direct -q --set simulation.log_every=1000`` at
 t_end = 100, 1000, 10^4 s (h = 0.01 s: 10^4 .. 10^6 steps; ``--long`` adds 10^5 s, the 10^7-step
-run, about 25 minutes) and prints the child's peak RSS (``os.wait4``'s rusage) against the
+run, about 25 minutes; ``--1e7`` runs that case alone: N = 4, h = 0.01 s, t_end = 10^5 s,
+log_every 1000, --engine direct; ``--t-end T`` one chosen t_end) and prints the child's peak RSS (``os.wait4``'s rusage) against the
 target (<= 150 MB at any t_end). Beside it, per t_end:
 
 - the network block alone, driven by a loop as the master drives it (push, coordination_rows,
   link_state/link_faults every 1000 steps), its peak traced memory (tracemalloc) -- the part
   that used to grow with t_end (whole-grid tables and history);
-- what runner/sinks.py's SummarySink allocates for its per-step arrays at that t_end (theta,
-  sigma and t of every step; counted from the arrays, not measured), which grows with t_end
-  until the summary is made online.
+- what runner/sinks.py's SummarySink allocates as the runs make it (keep_series=False: a
+  block of 4096 steps, the last 10 s for the floors, O(N + pairs) accumulators; counted from
+  its arrays, not measured): constant in t_end but for the floor window.
 
 ``--blocks`` measures the network block's cost per block size instead (network.BLOCK_STEPS).
 """
@@ -92,14 +93,13 @@ def summary_sink_mb(t_end: float) -> float:
     from runner.sinks import SummarySink
     from swarm_fmu.scenario.loader import load_scenario
     sc = load_scenario(SCENARIO, [f"simulation.t_end={t_end}"])
-    sink = SummarySink(sc)
+    sink = SummarySink(sc, keep_series=False)          # as execute() makes it
     nbytes = sum(a.nbytes for a in vars(sink).values() if hasattr(a, "nbytes"))
     del sink
     return nbytes / 1e6
 
 
-def memory(long: bool) -> bool:
-    t_ends = T_ENDS + ((100_000,) if long else ())
+def memory(t_ends) -> bool:
     print(f"paper.yaml, swarm-run --engine direct -q, log_every 1000, h = 0.01 s; target: peak RSS <= {TARGET_MB:.0f} MB")
     print(f"{'t_end s':>8} {'steps':>9} {'peak RSS MB':>12} {'wall s':>8} {'network MB':>11} "
           f"{'SummarySink MB':>15}  result")
@@ -114,7 +114,7 @@ def memory(long: bool) -> bool:
             print(f"{t_end:>8} {round(t_end / 0.01):>9} {rss:>12.1f} {wall:>8.1f} {net_mb:>11.1f} {sink:>15.1f}  "
                   f"{'PASS' if passed else 'FAIL'}", flush=True)
     print("network MB: the network block alone, peak traced (tracemalloc); SummarySink MB: its per-step "
-          "arrays at that t_end (runner/sinks.py, to be made online)")
+          "arrays at that t_end (runner/sinks.py, online: a block and the accumulators)")
     return ok
 
 
@@ -132,5 +132,12 @@ def blocks() -> bool:
 
 
 if __name__ == "__main__":
-    ok = blocks() if "--blocks" in sys.argv else memory("--long" in sys.argv)
+    if "--blocks" in sys.argv:
+        ok = blocks()
+    elif "--1e7" in sys.argv:              # the 10^7-step run alone (about 25 minutes)
+        ok = memory((100_000,))
+    elif "--t-end" in sys.argv:
+        ok = memory((float(sys.argv[sys.argv.index("--t-end") + 1]),))
+    else:
+        ok = memory(T_ENDS + ((100_000,) if "--long" in sys.argv else ()))
     sys.exit(0 if ok else 1)
