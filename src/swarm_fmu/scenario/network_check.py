@@ -27,7 +27,7 @@ TOPOLOGIES = ("ring", "star", "complete", "random")
 RANDOM_KEYS = ("p", "degree", "seed")
 BUILTIN_DEFAULTS = {"delay": "0", "k_s": "0"}
 MAX_LINKS = 10_000
-MAX_GRID = 1_000_001  #: grid checks sample at most this many points
+MAX_GRID = 200_001  #: grid checks sample at most this many points (bounds the loader's memory, ~40 MB)
 MAX_CHECK_VALUES = 2 * 10 ** 7   #: links x sampled points, so that the checks take seconds
 MIN_GRID = 10_001     #: ... but never fewer points than this
 

@@ -126,7 +126,7 @@ def test_large_grid_is_sampled(write):
     net = "network:\n  links:\n    - {from: s1, to: s2, k_i: 6, k_j: 4, delay: 0.1}\n"
     sc = load_scenario(write(scenario(net, n_sats=2, sim="{t_end: 2000, h: 0.001}")))
     assert sc.simulation.n_steps == 2_000_000
-    assert any("sampled on 1000001 of the 2000001 grid points" in w for w in sc.warnings)
+    assert any("sampled on 200001 of the 2000001 grid points" in w for w in sc.warnings)
 
 
 def test_network_evaluate_shapes_and_link_evaluate(write):
