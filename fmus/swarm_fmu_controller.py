@@ -106,12 +106,7 @@ class AttitudeController(SwarmSlave):
         self._evaluate()
 
     # lazy direct feedthrough -------------------------------------------------------------
-    def set_real(self, vrs, values):
-        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
-            return
-        r = self.r
-        for vr, v in zip(vrs, values):
-            r[vr] = v
+    def inputs_set(self, vrs):
         if vrs and min(vrs) < self.vr_coord:     # the own state or the reference changed: stage 1 again
             self.tracking = None
         self.fresh = False

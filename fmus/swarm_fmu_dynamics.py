@@ -85,14 +85,9 @@ class SatelliteDynamics(SwarmSlave):
         r, u, b, s = self.r, self.vr_u, self.vr_bias, self.vr_stuck
         return actuator.applied(r[u:u + 3], t, r[self.vr_fail], r[s:s + 3], r[b:b + 3])
 
-    def set_real(self, vrs, values):
-        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
-            return
-        r = self.r
-        for vr, v in zip(vrs, values):
-            r[vr] = v
+    def inputs_set(self, vrs):
         a = self.vr_applied
-        r[a:a + 3] = self.applied(self.t_next)
+        self.r[a:a + 3] = self.applied(self.t_next)
 
     def step(self, t, h):
         r, d = self.r, self.vr_dist

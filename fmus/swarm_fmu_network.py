@@ -104,12 +104,7 @@ class SwarmNetwork(SwarmSlave):
         self.fresh = True
 
     # ---- FMI -----------------------------------------------------------------------------------
-    def set_real(self, vrs, values):
-        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
-            return
-        r = self.r
-        for vr, v in zip(vrs, values):
-            r[vr] = v
+    def inputs_set(self, vrs):
         self.fresh = False
 
     def get_real(self, vrs):

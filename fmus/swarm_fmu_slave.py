@@ -282,6 +282,10 @@ class SwarmSlave(Fmi2Slave):
         r = self.r
         for vr, v in zip(vrs, values):
             r[vr] = v
+        self.inputs_set(vrs)
+
+    def inputs_set(self, vrs):
+        """Called after values were stored by fmi2SetReal (the subclass's direct feedthrough)."""
 
     def _may_set(self, vrs, values, function="fmi2SetReal", kind=Real):
         """True if every value may be set now (inputs and parameters, by the state machine);

@@ -71,12 +71,7 @@ class ReactionWheels(SwarmSlave):
         self.put(self.vr_hdot, self.h_dot)
         r[self.vr_sat:self.vr_sat + 3] = [float(s) for s in sat]
 
-    def set_real(self, vrs, values):
-        if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
-            return
-        r = self.r
-        for vr, v in zip(vrs, values):
-            r[vr] = v
+    def inputs_set(self, vrs):
         if self.wheels is not None:    # direct feedthrough (before initialization: the preview)
             self._evaluate()
 
