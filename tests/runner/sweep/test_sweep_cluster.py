@@ -84,6 +84,15 @@ class Lines:
         return "".join(self.lines)
 
 
+def _session_base(folder: Path) -> Path:
+    """pytest's base folder of this session (.../pytest-of-USER/pytest-N), above ``folder``."""
+    folder = Path(folder).resolve()
+    for p in (folder, *folder.parents):
+        if p.name.startswith("pytest-") and p.parent.name.startswith("pytest-of-"):
+            return p
+    return folder.parent
+
+
 class Cluster:
     """One scheduler; workers started on demand, isolated from the client's files."""
 
@@ -114,11 +123,16 @@ class Cluster:
         dask_worker = [str(DASK), "worker", self.address, "--nworkers", "1", "--nthreads", "1",
                        "--no-dashboard", "--host", "127.0.0.1", "--name", name]
         if ISOLATED:
-            cache = Path.home() / ".cache" / "swarm-fmu"
-            hide = f"mount -t tmpfs swarm-worker-cache {cache} && " if cache.is_dir() else ""
-            own = f"{TMP}/{name}"
-            script = (f"mount -t tmpfs swarm-worker-tmp {TMP} && {hide}mkdir -p {own} && cd {own}"
-                      ' && exec "$0" "$@"')
+            # hide the session's test folders (the client's work folder, outputs and FMUs all live
+            # under pytest's base folder) and the client's build cache; not the whole temporary
+            # folder, which may hold the checkout and its venv (a clone under /tmp, as in CI)
+            hidden = [_session_base(self.base)]
+            for cache in (Path.home() / ".cache" / "swarm-fmu", Path(os.environ.get("SWARM_FMU_CACHE") or "/nonexistent")):
+                if cache.is_dir() and not any(str(cache).startswith(str(h)) for h in hidden):
+                    hidden.append(cache)
+            mounts = " && ".join(f"mount -t tmpfs swarm-worker-hide{i} {h}" for i, h in enumerate(hidden))
+            own = f"{hidden[0]}/{name}"
+            script = f"{mounts} && mkdir -p {own} && cd {own}" + ' && exec "$0" "$@"'
             cmd = ["unshare", "-m", "sh", "-c", script, *dask_worker, "--local-directory", f"{own}/dask"]
             env = {**ENV, "TMPDIR": own, "SWARM_FMU_CACHE": f"{own}/cache"}
             cwd = "/"
