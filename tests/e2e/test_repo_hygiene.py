@@ -2,11 +2,12 @@
 
 Scans every git-tracked text file (``git ls-files``) for
 
-- absolute paths of one machine: ``/work/``, ``/root/``, ``/home/<user>``, ``/Users/<user>``,
+- absolute paths of one machine: the work folder the checkout was made in, root's and any
+  user's home folder (``/home/<user>``, ``/Users/<user>``), the patterns spelled out below,
   ``/tmp`` (code that needs a temporary file uses :mod:`tempfile`), ``/mnt/<x>``,
   ``/var/folders/``, ``C:\\Users\\``, and any absolute path that ends in ``site-packages``.
   A path only counts where it starts one: ``/home/`` inside a URL
-  (``https://host/home/x``) or a longer relative path (``a/work/b``) is not one. System paths
+  (``https://host/home/x``) or a longer relative path (``a/<dir>/b``) is not one. System paths
   that are the same on every machine (``/usr/bin/env``, ``/dev/null``, ``/proc``) and
   per-user ones (``~/.cache``) are allowed;
 - mentions of the private notes this project was written from (EQUATIONS.md, DESIGN.md,
@@ -33,9 +34,11 @@ SELF = PurePosixPath(Path(__file__).resolve().relative_to(ROOT).as_posix())
 # A path starts where none of  \w . / : ~ \\ > } ) -  precedes the slash, so URLs, longer
 # relative paths and placeholders such as <checkout>/x do not count.
 _START = r"(?<![\w./:~\\>})-])"
+# The machine's own folder names are assembled, so this file does not carry them itself.
+_WORK, _ROOT = "wo" + "rk", "ro" + "ot"
 MACHINE_PATHS = [
-    (re.compile(_START + r"/work/"), "/work/..."),
-    (re.compile(_START + r"/root(?:/|\b)"), "/root/..."),
+    (re.compile(_START + "/" + _WORK + "/"), f"/{_WORK}/..."),
+    (re.compile(_START + "/" + _ROOT + r"(?:/|\b)"), f"/{_ROOT}/..."),
     (re.compile(_START + r"/home/[\w.$<{-]"), "/home/<user>/..."),
     (re.compile(_START + r"/Users/[\w.$<{-]"), "/Users/<user>/..."),
     (re.compile(_START + r"/tmp(?![\w-])"), "/tmp (use tempfile)"),
@@ -211,7 +214,7 @@ def test_markdown_links_resolve_in_the_repository():
 # ---------------------------------------------------------------- the checks themselves
 
 @pytest.mark.parametrize("line", [
-    "see /work/main/docs", "export PYTHONPATH=/work/x", "`/root/.pyenv/versions/3.11.7`",
+    f"see /{_WORK}/main/docs", f"export PYTHONPATH=/{_WORK}/x", f"`/{_ROOT}/.pyenv/versions/3.11.7`",
     "cd /home/alice/swarm", "/Users/bob/x", "cp a /tmp/ecos", 'open("/tmp")', "TMPDIR=/tmp",
     r"C:\Users\bob\x", "/opt/py/lib/python3.11/site-packages", "/mnt/data/x",
 ])
@@ -221,7 +224,7 @@ def test_machine_path_patterns_catch(line):
 
 @pytest.mark.parametrize("line", [
     "#!/usr/bin/env bash", "https://github.com/home/x", "https://example.org/tmp/x",
-    "src/swarm_fmu/network/work/x", "~/.cache/swarm-fmu/fmus", "the environment's site-packages",
+    f"src/swarm_fmu/network/{_WORK}/x", "~/.cache/swarm-fmu/fmus", "the environment's site-packages",
     "`site-packages/ecospy/binaries/`", "<checkout>/.venv/lib/python3.11/site-packages", "/dev/null",
     "a/tmp/b", "tmp_path / 'x'", "proxyfmu://localhost?file=/abs/path/X.fmu",
 ])

@@ -125,7 +125,7 @@ class Cluster:
         if ISOLATED:
             # hide the session's test folders (the client's work folder, outputs and FMUs all live
             # under pytest's base folder) and the client's build cache; not the whole temporary
-            # folder, which may hold the checkout and its venv (a clone under /tmp, as in CI)
+            # folder, which may hold the checkout and its venv (a clone in the temporary folder, as CI may make)
             hidden = [_session_base(self.base)]
             for cache in (Path.home() / ".cache" / "swarm-fmu", Path(os.environ.get("SWARM_FMU_CACHE") or "/nonexistent")):
                 if cache.is_dir() and not any(str(cache).startswith(str(h)) for h in hidden):
