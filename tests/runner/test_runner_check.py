@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from swarm_fmu_runner.cli.swarm_run import main, strongly_connected_components
+from swarm_fmu_runner.cli.check import strongly_connected_components
+from swarm_fmu_runner.cli.swarm_run import main
 
 SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 SWARM_FMU = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_fmu"]
