@@ -5,7 +5,8 @@ package, `swarm_fmu_<ModelIdentifier>_<hash>` (hash of everything staged into it
 
     resources/swarm_fmu_<Model>_<hash>/            the FMU's code, imports rewritten into it:
         pythonfmu/   pythonfmu's pure-Python runtime (fmi2slave, enums, variables, ...)
-        core/        a copy of swarm_fmu.core (plain Python)
+        core/        a copy of swarm_fmu.core (plain Python), with the compiled hot
+                     modules beside it where Cython and cc are at hand (compiled_core.py)
         swarm_fmu_slave.py, <script>.py            the shared base and the FMU script
     resources/swarm_fmu_<Model>_<hash>_slave.py   the entry module named in slavemodule.txt
     resources/swarm_fmu_python.txt                the libpython and home this was built with
@@ -36,6 +37,8 @@ import tempfile
 import tokenize
 import zipfile
 from pathlib import Path
+
+from . import compiled_core
 
 HERE = Path(__file__).resolve().parent
 SCRIPTS = {"SatelliteDynamics": "swarm_fmu_dynamics.py",
@@ -84,6 +87,11 @@ def _core_dir() -> Path:
     return Path(swarm_fmu.core.__file__).resolve().parent
 
 
+def _core_files() -> list[Path]:
+    """The core's sources: its modules and the Cython declarations of the compiled build."""
+    return sorted(_core_dir().glob("*.py")) + sorted(_core_dir().glob("*.pxd"))
+
+
 def _pythonfmu_dir() -> Path:
     import pythonfmu
     return Path(pythonfmu.__file__).resolve().parent
@@ -119,9 +127,9 @@ def source_hash(src_dir=None) -> str:
     import pythonfmu
     import swarm_fmu
     h = hashlib.sha256(f"{pythonfmu.__version__} {swarm_fmu.__version__} {sys.version_info[:2]} "
-                       f"{_libpython() or ''}".encode())
+                       f"{_libpython() or ''} {compiled_core.key()}".encode())
     files = ([src / s for s in SCRIPTS.values()] + [src / BASE.name, LOADER_SRC, Path(__file__)]
-             + sorted(_core_dir().glob("*.py")) + pythonfmu_runtime() + _pythonfmu_binaries())
+             + _core_files() + pythonfmu_runtime() + _pythonfmu_binaries())
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
@@ -188,7 +196,7 @@ def check_imports(path: Path, text: str, pkg: str):
 
 def _copy_tree(src: Path, dst: Path):
     if src.is_dir():
-        shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
     else:
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src, dst)
@@ -197,8 +205,8 @@ def _copy_tree(src: Path, dst: Path):
 def _build_id(model, script, modules, base=BASE) -> str:
     """Hash of what goes into one FMU: its name, code, pythonfmu, the loader, the Python version."""
     import pythonfmu
-    h = hashlib.sha256(f"{model} {pythonfmu.__version__} {sys.version_info[:2]}".encode())
-    files = [Path(script), Path(base), LOADER_SRC, Path(__file__)] + pythonfmu_runtime() + sorted(_core_dir().glob("*.py"))
+    h = hashlib.sha256(f"{model} {pythonfmu.__version__} {sys.version_info[:2]} {compiled_core.key()}".encode())
+    files = [Path(script), Path(base), LOADER_SRC, Path(__file__)] + pythonfmu_runtime() + _core_files()
     for m in modules:
         m = Path(m)
         files += sorted(p for p in m.rglob("*.py") if "__pycache__" not in p.parts) if m.is_dir() else [m]
@@ -269,6 +277,8 @@ def stage_fmu(model: str, script, root, modules=(), data_files=(), base=BASE) ->
     for f in pythonfmu_runtime():
         shutil.copy2(f, code / "pythonfmu" / f.name)
     _copy_tree(_core_dir(), code / "core")
+    for f in compiled_core.extension_files(compiled_core.build()):
+        shutil.copy2(f, code / "core" / f.name)      # preferred by import over the .py beside it
     shutil.copy2(base, code / BASE.name)
     shutil.copy2(script, code / script.name)
     for m in modules:

@@ -2,13 +2,12 @@
 
 It mirrors the FMUs call for call (the same core functions, in the same order, on the same
 floats), so the two engines agree to rounding, and the ratio between them measures the cost
-of FMI.
+of FMI. It runs the core the FMUs run: the compiled one where it could be built
+(swarm_fmu_fmus.compiled_core), else the pure-Python swarm_fmu.core (`core=` chooses).
 """
 
-from swarm_fmu.core import actuator, rigid_body, reference, control
-from swarm_fmu.core.mrp import short
-from swarm_fmu.core.sliding import Manifold
 from swarm_fmu.scenario.faults import fail_time_parameter
+from swarm_fmu_fmus import compiled_core
 
 from .fmi import FmuError
 from .plant import TORQUE
@@ -17,7 +16,11 @@ from .plant import TORQUE
 class DirectPlant:
     engine = "direct"
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, core="auto"):
+        self.core = core = compiled_core.modules(core)
+        actuator, rigid_body, reference, control = core.actuator, core.rigid_body, core.reference, core.control
+        self._actuator, self._rigid_body, self._reference, self._control = actuator, rigid_body, reference, control
+        short, Manifold = core.mrp.short, core.sliding.Manifold
         r = scenario.reference
         self.motion = reference.ReferenceMotion(tuple(r.amplitude), tuple(r.period), tuple(r.phase))
         self.substeps = scenario.simulation.substeps
@@ -43,6 +46,7 @@ class DirectPlant:
         self.t = 0.0
 
     def sliding(self, t):
+        control = self._control
         self.t = t
         m, tr_t = self.motion, self.t_ref
         wd, wdd = m.omega(tr_t), m.omega_dot(tr_t)
@@ -52,6 +56,7 @@ class DirectPlant:
         return [list(tr.s) for tr in self.tracks]
 
     def actuate(self, coordination):
+        control, actuator = self._control, self._actuator
         self.out = []
         for p, tr, c in zip(self.params, self.tracks, coordination):
             u_cmd, u = control.torque(p, tr, c[0], (c[1], c[2], c[3]), c[4])
@@ -64,6 +69,7 @@ class DirectPlant:
                 o[TORQUE] = actuator.applied(o[TORQUE], self.t, fail, stuck, b)
 
     def advance(self, t, h):
+        reference, rigid_body = self._reference, self._rigid_body
         self.sigma_d, _ = reference.propagate(self.motion, self.sigma_d, t, h, self.substeps)
         self.t_ref = t + h
         new = []

@@ -107,7 +107,10 @@ def torque(p: ControlParams, tr: Tracking, K: float, S, Phi: float):
     um = p.u_max
     if um is None:
         return u_cmd, u_cmd
-    u = tuple(um if x > um else (-um if x < -um else x) for x in u_cmd)
+    c1, c2, c3 = u_cmd
+    u = (um if c1 > um else (-um if c1 < -um else c1),
+         um if c2 > um else (-um if c2 < -um else c2),
+         um if c3 > um else (-um if c3 < -um else c3))
     return u_cmd, u
 
 

@@ -37,18 +37,22 @@ class ReferenceMotion(NamedTuple):
         return math.sqrt(sum((a / p) ** 2 for a, p in zip(self.amplitude, self.period)))
 
 
-def propagate(motion: ReferenceMotion, sigma, t: float, h: float, substeps: int = 1):
+def propagate(motion: ReferenceMotion, sigma, t: float, h: float, substeps=1):
     """Advance sigma_RN from t to t + h; returns (sigma, n_switches)."""
     dt = h / substeps
     switches = 0
+    hh = 0.5 * dt
+    h6 = dt / 6.0
     for n in range(substeps):
         t0 = t + n * dt
-        s = sigma
-        k1 = G_times(s, motion.omega(t0))
-        k2 = G_times(tuple(s[i] + 0.5 * dt * k1[i] for i in range(3)), motion.omega(t0 + 0.5 * dt))
-        k3 = G_times(tuple(s[i] + 0.5 * dt * k2[i] for i in range(3)), motion.omega(t0 + 0.5 * dt))
-        k4 = G_times(tuple(s[i] + dt * k3[i] for i in range(3)), motion.omega(t0 + dt))
-        sigma = tuple(s[i] + dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(3))
+        s1, s2, s3 = sigma
+        a1, a2, a3 = G_times(sigma, motion.omega(t0))
+        wm = motion.omega(t0 + 0.5 * dt)
+        b1, b2, b3 = G_times((s1 + hh * a1, s2 + hh * a2, s3 + hh * a3), wm)
+        c1, c2, c3 = G_times((s1 + hh * b1, s2 + hh * b2, s3 + hh * b3), wm)
+        d1, d2, d3 = G_times((s1 + dt * c1, s2 + dt * c2, s3 + dt * c3), motion.omega(t0 + dt))
+        sigma = (s1 + h6 * (a1 + 2.0 * (b1 + c1) + d1), s2 + h6 * (a2 + 2.0 * (b2 + c2) + d2),
+                 s3 + h6 * (a3 + 2.0 * (b3 + c3) + d3))
         sigma, sw = switch_to_shadow(sigma)
         switches += sw
     return sigma, switches

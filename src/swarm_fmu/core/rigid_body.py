@@ -50,16 +50,15 @@ def derivatives(body: Body, sigma, omega, torque):
 
 def rk4_step(body: Body, sigma, omega, torque, h: float):
     """One classical RK4 step of length h with constant torque; returns (sigma, omega) unswitched."""
-    f = derivatives
     s1, s2, s3 = sigma
     w1, w2, w3 = omega
     hh = 0.5 * h
-    (a1, a2, a3), (b1, b2, b3) = f(body, sigma, omega, torque)
-    (c1, c2, c3), (d1, d2, d3) = f(body, (s1 + hh * a1, s2 + hh * a2, s3 + hh * a3),
+    (a1, a2, a3), (b1, b2, b3) = derivatives(body, sigma, omega, torque)
+    (c1, c2, c3), (d1, d2, d3) = derivatives(body, (s1 + hh * a1, s2 + hh * a2, s3 + hh * a3),
                                    (w1 + hh * b1, w2 + hh * b2, w3 + hh * b3), torque)
-    (e1, e2, e3), (g1, g2, g3) = f(body, (s1 + hh * c1, s2 + hh * c2, s3 + hh * c3),
+    (e1, e2, e3), (g1, g2, g3) = derivatives(body, (s1 + hh * c1, s2 + hh * c2, s3 + hh * c3),
                                    (w1 + hh * d1, w2 + hh * d2, w3 + hh * d3), torque)
-    (p1, p2, p3), (q1, q2, q3) = f(body, (s1 + h * e1, s2 + h * e2, s3 + h * e3),
+    (p1, p2, p3), (q1, q2, q3) = derivatives(body, (s1 + h * e1, s2 + h * e2, s3 + h * e3),
                                    (w1 + h * g1, w2 + h * g2, w3 + h * g3), torque)
     h6 = h / 6.0
     return ((s1 + h6 * (a1 + 2.0 * (c1 + e1) + p1), s2 + h6 * (a2 + 2.0 * (c2 + e2) + p2),
@@ -76,7 +75,7 @@ def switch_to_shadow(sigma):
     return sigma, False
 
 
-def propagate(body: Body, sigma, omega, torque, h: float, substeps: int = 1):
+def propagate(body: Body, sigma, omega, torque, h: float, substeps=1):
     """Advance (sigma, omega) by h in `substeps` RK4 steps; returns (sigma, omega, n_switches)."""
     dt = h / substeps
     switches = 0
