@@ -174,3 +174,12 @@ def test_the_one_known_difference_overflow_in_power(cores):
     assert fast.mrp.dcm(s)[0] == (1.0, 0.0, 0.0)
     with pytest.raises(OverflowError):
         pure.mrp.dcm(s)
+
+
+def test_no_compiler_means_the_pure_core_and_one_notice(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setattr(compiled_core, "_notified", False)
+    assert compiled_core.build(cache=tmp_path) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compiling the core failed" in err and "pure-Python core" in err
+    assert not (tmp_path / "core" / compiled_core.key()).exists()
