@@ -1,12 +1,21 @@
 """A thin, fast handle on one FMI 2.0 Co-Simulation instance, on top of fmpy.
 
 fmpy's FMU2Slave does the loading; this adds what a master stepping thousands of times needs:
-value references resolved once, pre-built ctypes arrays for the per-step get/set (the raw
-library functions, status checked here), the instance's log messages captured, and errors
-that say which instance failed, in which call, at what time. An instance that returned
-fmi2Fatal is never freed (freeing it double-frees inside pythonfmu).
+value references resolved once, pre-built ctypes arrays for the per-step get/set, the
+instance's log messages captured, and errors that say which instance failed, in which call, at
+what time. An instance that returned fmi2Fatal is never freed (freeing it double-frees inside
+pythonfmu).
+
+The hot path calls the library's fmi2GetReal / fmi2SetReal / fmi2DoStep through function
+objects of its own that carry no ctypes argtypes, on arguments that are ctypes objects made
+once (the component, the value references, their count, the values' array): fmpy's argtypes
+convert every argument on every call, about 0.4 µs a get/set and 0.9 µs a doStep.
+``real_reader(names, into)`` / ``real_writer(names, source)`` with an array, and
+``stepper(True)``, return that call itself (a functools.partial): it returns the FMI status,
+and the caller hands a non-zero one to :meth:`Instance.fail`.
 """
 import ctypes
+from functools import partial
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -65,10 +74,11 @@ class Instance:
         self._callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._c = self._slave.component
+        self._cp = ctypes.c_void_p(self._c)          # the component, as the raw calls take it
         lib = self._slave.dll
-        self._get_real, self._set_real, self._do_step = lib.fmi2GetReal, lib.fmi2SetReal, lib.fmi2DoStep
-        self._do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-        self._do_step.restype = ctypes.c_int
+        # fresh function objects without argtypes (fmpy's own keep theirs): restype int (status)
+        self._get_real, self._set_real, self._do_step = (
+            lib._FuncPtr((name, lib)) for name in ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep"))
 
     def _on_log(self, env, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
@@ -124,40 +134,66 @@ class Instance:
         self._c = None
 
     # ---- the hot path ----------------------------------------------------------------------
-    def real_reader(self, names):
-        """A function returning the current values of `names` as a list of floats."""
+    def fail(self, function: str, status: int, time: float | None = None):
+        """A hot-path call returned `status` (non-zero) at simulation time `time`: raise
+        FmuError for discard/error/fatal, return for a warning."""
+        if time is not None:
+            self.time = time
+        self._check(function, status)
+
+    def _raw(self, fn, names, values):
         n = len(names)
+        if len(values) != n:
+            raise ValueError(f"{self.name}: {n} names but an array of {len(values)} values")
         vr = (fmi2ValueReference * n)(*self.fmu.vrs(names))
-        buf = (fmi2Real * n)()
-        get, c, check = self._get_real, self._c, self._check
+        return partial(fn, self._cp, vr, ctypes.c_size_t(n), values)
+
+    def real_reader(self, names, into=None):
+        """A function returning the current values of `names` as a list of floats.
+
+        With `into` (a ctypes double array of len(names), e.g. a view into a larger one): the
+        raw fmi2GetReal into it, a function of no arguments returning the status."""
+        if into is not None:
+            return self._raw(self._get_real, names, into)
+        buf = (fmi2Real * len(names))()
+        get, check = self._raw(self._get_real, names, buf), self._check
 
         def read():
-            st = get(c, vr, n, buf)
+            st = get()
             if st:
                 check("fmi2GetReal", st)
             return buf[:]
         return read
 
-    def real_writer(self, names):
-        """A function setting `names` from a sequence of floats."""
-        n = len(names)
-        vr = (fmi2ValueReference * n)(*self.fmu.vrs(names))
-        buf = (fmi2Real * n)()
-        setr, c, check = self._set_real, self._c, self._check
+    def real_writer(self, names, source=None):
+        """A function setting `names` from a sequence of floats.
+
+        With `source` (a ctypes double array of len(names)): the raw fmi2SetReal of its
+        current values, a function of no arguments returning the status."""
+        if source is not None:
+            return self._raw(self._set_real, names, source)
+        buf = (fmi2Real * len(names))()
+        setr, check = self._raw(self._set_real, names, buf), self._check
 
         def write(values):
             buf[:] = values
-            st = setr(c, vr, n, buf)
+            st = setr()
             if st:
                 check("fmi2SetReal", st)
         return write
 
-    def stepper(self):
-        """A function doing one step from t (s) with size h (s)."""
-        do, c, check, me = self._do_step, self._c, self._check, self
+    def stepper(self, raw=False):
+        """A function doing one step from t (s) with size h (s).
+
+        raw: the fmi2DoStep call itself, taking (c_double(t), c_double(h), c_int(1)) and
+        returning the status; the caller keeps `time` (fail(..., time=t))."""
+        do, c = self._do_step, self._cp
+        if raw:
+            return partial(do, c)
+        check, me, one, dbl = self._check, self, ctypes.c_int(1), ctypes.c_double
 
         def step(t, h):
-            st = do(c, t, h, 1)
+            st = do(c, dbl(t), dbl(h), one)
             if st:
                 me.time = t
                 check("fmi2DoStep", st)

@@ -11,13 +11,23 @@ as soon as its source was read. The schedule splits where the network's outputs 
 FMUs this is reference and dynamics outputs -> controller state inputs -> s (and the tracking
 outputs) -> network -> coordination inputs -> torque -> dynamics, with one getReal / setReal
 per FMU and direction. A direct-feedthrough cycle among the FMUs is refused before the run.
+
+The values the schedule moves live in one ctypes double array (:func:`layout`): each get op
+reads into a contiguous run of it and each set op sends one, so every op is a single raw
+library call on a view into the array (runner/fmi.py), and the phases are flat lists of those
+calls (and the few copies a fan-out needs). The views the sinks read (``x``, ``ref``, ``out``)
+are taken from the array only when a sink asks.
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import shutil
 import tempfile
+from functools import partial
+from operator import itemgetter
 from pathlib import Path
+from typing import NamedTuple
 
 from fmpy import extract
 
@@ -64,7 +74,11 @@ class FmuPlant:
             fmu = fmus[c.fmu if c.fmu is not None else fmu_paths[c.model]]
             params = {k: v for k, v in c.parameters if k in fmu.variables}
             self.by_name[c.name] = (c, self._new(fmu, c.instance_name, params))
-        self.steps = [inst.stepper() for _, inst in self.by_name.values()]
+        self._do = [inst.stepper(True) for _, inst in self.by_name.values()]   # raw fmi2DoStep calls
+        #: raw call -> (instance, FMI function), to name a failing call (_failed)
+        self._who = {do: (inst, "fmi2DoStep") for do, (_, inst) in zip(self._do, self.by_name.values())}
+        self._one, self._time = ctypes.c_int(1), 0.0   # the time a failing get/set names
+        self.steps = []                     #: further steppers step(t, h), after the plant's own FMUs
         try:
             self._compile(scenario)
             for inst in self.instances:
@@ -72,7 +86,6 @@ class FmuPlant:
         except BaseException:
             self.close()
             raise
-        self.x = self.ref = self.out = None
 
     def _new(self, fmu, name, params):
         inst = Instance(fmu, name)
@@ -84,13 +97,6 @@ class FmuPlant:
     # ---- the schedule ---------------------------------------------------------------------------
     def _compile(self, scenario):
         wiring, by_name = self.wiring, self.by_name
-        slot = {}                                     # (element, role connector) -> index in vals
-
-        def slot_of(key):
-            if key not in slot:
-                slot[key] = len(slot)
-            return slot[key]
-
         fault = {c.name: any(k == c.fmi_name("actuator_fail_time") for k, _ in c.parameters)
                  for c, _ in by_name.values()}
         wanted = {}                                   # element -> role output connectors to read
@@ -139,7 +145,7 @@ class FmuPlant:
                     groups.setdefault(e, []).append(o)
                 for e, outs in groups.items():
                     outs = _natural(outs)
-                    ops.append(("get", e, outs, [slot_of((e, o)) for o in outs]))
+                    ops.append(("get", e, outs))
                     done_out.update((e, o) for o in outs)
             pending = {}
             for (e, i), src in feeds.items():
@@ -149,15 +155,13 @@ class FmuPlant:
                     pending.setdefault(e, []).append(i)
             for e, ins in pending.items():
                 ins = _natural(ins)
-                ops.append(("set", e, ins, [slot_of(feeds[(e, i)]) for i in ins]))
+                ops.append(("set", e, ins))
                 done_in.update((e, i) for i in ins)
             if ready or pending:
                 continue
             if not phase_b:
                 phases.append(ops)
                 ops, phase_b = [], True
-                for src in sorted(network_outputs):
-                    slot_of(src)
                 continue
             phases.append(ops)
             break
@@ -165,29 +169,34 @@ class FmuPlant:
         if left:
             raise WiringCycle([f"direct-feedthrough cycle: {', '.join(f'{e}.{o}' for e, o in left[:8])}"
                                " cannot be read before inputs that depend on them"])
-        self._vals = [0.0] * len(slot)
-        self._phase_a = [self._op(op) for op in phases[0]]
-        self._phase_b = [self._op(op) for op in phases[1]]
-        # the views the master and the sinks read (satellites in scenario order)
+        lay = layout(phases, feeds)
+        self.slots, self.copies = lay.home, lay.copies
+        self._buf = buf = (ctypes.c_double * max(lay.size, 1))()
+        self._phase_a, self._phase_b = ([f for i, op in enumerate(ops) for f in self._op(p, i, op, buf)]
+                                        for p, ops in enumerate(lay.phases))
+        self.schedule = lay.phases          #: (phase A ops, phase B ops): (kind, element, names, slots)
+        # the views the master and the sinks read (satellites in scenario order): tuples of floats
+        slot = lay.home
         sats = [s.name for s in scenario.satellites]
         comp = {(c.satellite, c.role): c.name for c, _ in by_name.values()}
-        self._ref_idx = [slot[("reference", v)] for v in REF_OUT]
-        self._x_idx, self._s_idx, self._out_idx, self._coord_idx = [], [], [], []
+        self._ref_get = _getter([slot[("reference", v)] for v in REF_OUT])
+        self._x_get, self._s_get, self._out_get, coord = [], [], [], []
         for name in sats:
             dyn, ctl = comp[(name, "dynamics")], comp[(name, "controller")]
-            self._x_idx.append([slot[(dyn, v)] for v in DYN_OUT])
-            self._s_idx.append([slot[(ctl, v)] for v in SLIDING])
+            self._x_get.append(_getter([slot[(dyn, v)] for v in DYN_OUT]))
+            self._s_get.append(_getter([slot[(ctl, v)] for v in SLIDING]))
             out = [slot[(ctl, v)] for v in CTL_OUT]
-            applied = ([slot[(dyn, v)] for v in TORQUE_APPLIED] if fault[dyn]
-                       else [slot[feeds[(dyn, v)]] for v in TORQUE_IN])
-            out[TORQUE] = applied
-            self._out_idx.append(out)
-            coord = [k for k in wiring.connections if k.start_element == "network" and k.end_element == ctl]
-            self._coord_idx.append([slot[(k.start_element, k.start_connector)] for k in
-                                    sorted(coord, key=lambda k: _COORD_ORDER.index(k.end_connector))])
-        self.schedule = phases              #: (phase A ops, phase B ops), for tests and docs
+            out[TORQUE] = ([slot[(dyn, v)] for v in TORQUE_APPLIED] if fault[dyn]
+                           else [slot[feeds[(dyn, v)]] for v in TORQUE_IN])
+            self._out_get.append(_getter(out))
+            ks = sorted((k for k in wiring.connections if k.start_element == "network" and k.end_element == ctl),
+                        key=lambda k: _COORD_ORDER.index(k.end_connector))
+            coord.append([slot[(k.start_element, k.start_connector)] for k in ks])
+        # a receiver's row [K, S1, S2, S3, Phi] goes in as one slice when its slots are in a row
+        self._coord_rng = [(ix[0], ix[-1] + 1) if ix == list(range(ix[0], ix[0] + len(ix))) else ix
+                           for ix in coord]
         # extra components' outputs, for the log: /sat/<sat>/<component> (or /component/<name>)
-        self.extra_topics, self._extra_idx = [], []
+        self.extra_topics, extra = [], []
         for c, inst in by_name.values():
             if c.role is not None:
                 continue
@@ -198,61 +207,86 @@ class FmuPlant:
             topic = (f"/sat/{c.satellite}/{c.name[len(c.satellite) + 1:]}" if c.satellite
                      else f"/component/{c.name}")
             self.extra_topics.append((topic, tuple((b, len(ix)) for b, ix in fields.items())))
-            self._extra_idx += [i for ix in fields.values() for i in ix]
+            extra += [i for ix in fields.values() for i in ix]
+        self._extra_get = _getter(extra)
 
-    def _op(self, op):
-        kind, element, names, idx = op
+    def _op(self, phase, index, op, buf):
+        """The raw calls of one schedule op: its copies (fan-out), then its get or set."""
+        kind, element, names, slots = op
         c, inst = self.by_name[element]
+        calls = [partial(_memmove, ctypes.c_void_p(ctypes.addressof(buf) + 8 * dst),
+                         ctypes.c_void_p(ctypes.addressof(buf) + 8 * src), ctypes.c_size_t(8 * n))
+                 for dst, src, n in self.copies.get((phase, index), ())]
+        view = (ctypes.c_double * len(slots)).from_buffer(buf, 8 * slots[0])
         fmi = [c.fmi_name(n) for n in names]
-        vals = self._vals
-        a, b = idx[0], idx[-1] + 1
-        contiguous = idx == list(range(a, b))
         if kind == "get":
-            read = inst.real_reader(fmi)
-            if contiguous:
-                def get():
-                    vals[a:b] = read()
-            else:
-                def get():
-                    for i, v in zip(idx, read()):
-                        vals[i] = v
-            return get
-        write = inst.real_writer(fmi)
-        if contiguous:
-            return lambda: write(vals[a:b])
-        return lambda: write([vals[i] for i in idx])
+            call, function = inst.real_reader(fmi, view), "fmi2GetReal"
+        else:
+            call, function = inst.real_writer(fmi, view), "fmi2SetReal"
+        self._who[call] = (inst, function)
+        return calls + [call]
 
     # ---- the three calls --------------------------------------------------------------------------
     def sliding(self, t):
         """Plant and reference outputs at t into the controllers; returns every s_i(t)."""
         for op in self._phase_a:
-            op()
-        v = self._vals
-        self.ref = [v[i] for i in self._ref_idx]
-        self.x = [[v[i] for i in idx] for idx in self._x_idx]
-        return [[v[i] for i in idx] for idx in self._s_idx]
+            if st := op():                            # copies return None, FMI calls 0 when ok
+                self._failed(op, st)
+        buf = self._buf
+        return [g(buf) for g in self._s_get]
 
     def actuate(self, coordination):
         """Per-receiver [K, S1, S2, S3, Phi] into the controllers, their torque into the plants.
 
         out[i][TORQUE] is the torque the dynamics applies (after an actuator fault, or what an
         extra component such as the reaction wheels hands it), not the controller's."""
-        v = self._vals
-        for idx, row in zip(self._coord_idx, coordination):
-            for i, x in zip(idx, row):
-                v[i] = x
+        buf = self._buf
+        for rng, row in zip(self._coord_rng, coordination):
+            if type(rng) is tuple:
+                buf[rng[0]:rng[1]] = row
+            else:
+                for i, x in zip(rng, row):
+                    buf[i] = x
         for op in self._phase_b:
-            op()
-        self.out = [[v[i] for i in idx] for idx in self._out_idx]
+            if st := op():
+                self._failed(op, st)
 
-    def extras(self) -> list[float]:
+    # the views, read from the values' array when a sink asks (tuples of floats)
+    @property
+    def ref(self):
+        """[sigma_RN(3), omega_RN_R(3), omega_dot_RN_R(3)] at this step (after sliding)."""
+        return self._ref_get(self._buf)
+
+    @property
+    def x(self):
+        """Per satellite [sigma_BN(3), omega_BN_B(3)] at this step (after sliding)."""
+        buf = self._buf
+        return [g(buf) for g in self._x_get]
+
+    @property
+    def out(self):
+        """Per satellite the controller's outputs in CTL_OUT order, the applied torque at
+        TORQUE (after actuate)."""
+        buf = self._buf
+        return [g(buf) for g in self._out_get]
+
+    def extras(self) -> tuple:
         """The extra components' outputs at this step, in extra_topics order (for the log)."""
-        v = self._vals
-        return [v[i] for i in self._extra_idx]
+        return self._extra_get(self._buf)
 
     def advance(self, t, h):
-        for step in self.steps:
+        tt, hh = ctypes.c_double(t), ctypes.c_double(h)
+        one = self._one
+        for step in self._do:
+            if st := step(tt, hh, one):
+                self._failed(step, st, t)
+        for step in self.steps:                       # steppers added from outside (tests)
             step(t, h)
+        self._time = t + h
+
+    def _failed(self, call, status, t=None):
+        inst, function = self._who[call]
+        inst.fail(function, status, self._time if t is None else t)
 
     def close(self):
         for inst in self.instances:
@@ -264,6 +298,124 @@ class FmuPlant:
 
 
 _COORD_ORDER = ["coord_K", "coord_S[1]", "coord_S[2]", "coord_S[3]", "coord_Phi"]
+
+#: memmove without a result (copies in a phase's list return None, FMI calls their status)
+_memmove = ctypes.CFUNCTYPE(None)(ctypes.cast(ctypes.memmove, ctypes.c_void_p).value)
+
+
+class Layout(NamedTuple):
+    size: int               #: slots in the values' array
+    home: dict              #: (element, output) -> the one slot its value is read into
+    phases: list            #: per phase its ops (kind, element, names, slots): slots contiguous
+    copies: dict            #: (phase, op index) -> [(dst, src, n)] slot runs copied before that op
+
+
+_NET = (1, -1)              #: the network's outputs: written into the array as phase B starts
+
+
+def layout(phases, feeds) -> Layout:
+    """The slots of the one values' array, so that every op's values are contiguous: each get
+    reads into a run of slots and each set sends one, a single raw call each.
+
+    ``phases``: per phase the ops ("get", element, outputs) / ("set", element, inputs) in
+    call order; ``feeds``: (element, input) -> (source element, output), the network's outputs
+    as source "network". Every output has one home slot. A set op's inputs are grouped by the
+    op providing them (in the order those ops run, each group in its source's read order); a
+    get op reads straight into the first set op that takes all of its outputs (the dynamics
+    into its controller's state inputs), the network's outputs land in the first set op that
+    takes them; a set op that hosts nothing and whose sources' homes already lie in a row
+    sends from there (the torque from the controller's outputs); every other value a set op
+    needs is copied into its run before the call (fan-out: the reference to the second and
+    later controllers). The order of names inside an op may differ from the schedule's, the
+    call is the same: which values, in which op, in which order of ops.
+    """
+    read_by = {}                                  # (element, output) -> (phase, index) of its get
+    for p, ops in enumerate(phases):
+        for i, (kind, e, names) in enumerate(ops):
+            if kind == "get":
+                read_by.update(((e, o), (p, i)) for o in names)
+    groups = {}                                   # (phase, index) of a set op -> [(source op, inputs)]
+    for p, ops in enumerate(phases):
+        for i, (kind, e, names) in enumerate(ops):
+            if kind != "set":
+                continue
+            by = {}
+            for n in names:
+                by.setdefault(read_by.get(feeds[(e, n)], _NET), []).append(n)
+            for so, ins in by.items():
+                if so == _NET:
+                    ins.sort(key=lambda n: (_COORD_ORDER.index(n) if n in _COORD_ORDER else len(_COORD_ORDER), n))
+                else:
+                    order = phases[so[0]][so[1]][2]
+                    ins.sort(key=lambda n: order.index(feeds[(e, n)][1]))
+            groups[(p, i)] = sorted(by.items())
+    host = {}                                     # get op -> the set op whose run it reads into
+    for (p, i), gs in groups.items():             # in call order
+        e = phases[p][i][1]
+        for so, ins in gs:
+            if so == _NET or so in host:
+                continue
+            g_e, g_outs = phases[so[0]][so[1]][1:3]
+            srcs = [feeds[(e, n)] for n in ins]
+            if len(srcs) == len(set(srcs)) == len(g_outs) and set(srcs) == {(g_e, o) for o in g_outs}:
+                host[so] = (p, i)
+    home, size = {}, 0
+    for p, ops in enumerate(phases):              # the get ops no set op hosts: a run of their own
+        for i, (kind, e, names) in enumerate(ops):
+            if kind == "get" and (p, i) not in host:
+                home.update(((e, o), size + k) for k, o in enumerate(names))
+                size += len(names)
+    out = [list(ops) for ops in phases]
+    wanted = {}                                   # set op -> [(dst, source)] to copy
+    for (p, i), gs in groups.items():
+        e, names = phases[p][i][1:3]
+        srcs = [feeds[(e, n)] for n in names]
+        hosts = any(host.get(so) == (p, i) or (so == _NET and any(feeds[(e, n)] not in home for n in ins))
+                    for so, ins in gs)
+        if not hosts and all(x in home for x in srcs) and len(set(srcs)) == len(srcs):
+            sl = sorted(home[x] for x in srcs)
+            if sl == list(range(sl[0], sl[0] + len(sl))):
+                out[p][i] = ("set", e, sorted(names, key=lambda n: home[feeds[(e, n)]]), sl)
+                continue
+        start, order, copy = size, [], []
+        for so, ins in gs:
+            here = so == _NET or host.get(so) == (p, i)
+            for n in ins:
+                src = feeds[(e, n)]
+                if here and src not in home:
+                    home[src] = size
+                else:
+                    copy.append((size, src))
+                order.append(n)
+                size += 1
+        out[p][i] = ("set", e, order, list(range(start, size)))
+        wanted[(p, i)] = copy
+    for p, ops in enumerate(phases):
+        for i, (kind, e, names) in enumerate(ops):
+            if kind == "get":
+                out[p][i] = ("get", e, list(names), [home[(e, o)] for o in names])
+    copies = {}
+    for key, pairs in wanted.items():
+        runs = []
+        for dst, src in pairs:
+            s = home[src]
+            if runs and runs[-1][0] + runs[-1][2] == dst and runs[-1][1] + runs[-1][2] == s:
+                runs[-1][2] += 1
+            else:
+                runs.append([dst, s, 1])
+        if runs:
+            copies[key] = [tuple(r) for r in runs]
+    return Layout(size, home, out, copies)
+
+
+def _getter(idx):
+    """A function of the values' array returning the tuple of its values at `idx`."""
+    if len(idx) > 1:
+        return itemgetter(*idx)
+    if idx:
+        i = idx[0]
+        return lambda buf: (buf[i],)
+    return lambda buf: ()
 
 
 def _natural(names):
