@@ -11,7 +11,7 @@ import pytest
 from mcap.reader import make_reader
 
 from swarm_fmu.mcaplog import read_mcap, read_metadata
-from swarm_fmu.mcaplog import writer as W
+from swarm_fmu.mcaplog import recovery as W
 from swarm_fmu.mcaplog.writer import McapRecorder, McapWriteError, clean_stale_parts, probe_path
 
 
@@ -31,7 +31,7 @@ def strict(path):
 
 
 class Faults:
-    """Replaces writer._write: after ``budget`` more bytes every write fails with ``code``
+    """Replaces recovery._write: after ``budget`` more bytes every write fails with ``code``
     (a partial write first, as a full disk does), until ``heal()``."""
 
     def __init__(self, monkeypatch, code=errno.ENOSPC):
