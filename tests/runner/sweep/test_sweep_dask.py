@@ -1,5 +1,8 @@
 """A small sweep on 2 local Dask workers gives the same summary.csv and logs as the same runs made
 serially, with the scenario and the FMUs shipped to the workers and every log sent back."""
+import subprocess
+import sys
+
 import pandas as pd
 import pytest
 
@@ -65,3 +68,22 @@ def test_an_existing_scheduler(sweep_file, fmu_dir, tmp_path, swarm_run, table):
         assert len(cluster.scheduler.workers) == 1                   # the cluster is left running
     pd.testing.assert_frame_equal(table(tmp_path / "serial" / "summary.csv"),
                                   table(tmp_path / "remote" / "summary.csv"), check_exact=True)
+
+
+def test_local_workers_run_without_the_profiler(tmp_path):
+    """The LocalCluster's worker processes get LOCAL_WORKER_CONFIG (no stack sampling every
+    10 ms, a 5 s system monitor): asked of the workers themselves."""
+    script = tmp_path / "ask.py"
+    script.write_text(
+        "import dask\n"
+        "from swarm_fmu_runner.sweep.dask import start, stop\n"
+        "if __name__ == '__main__':\n"
+        "    client, cluster, _ = start(None, 1)\n"
+        "    try:\n"
+        "        print(list(client.run(lambda: (dask.config.get('distributed.worker.profile.enabled'),\n"
+        "              dask.config.get('distributed.admin.system-monitor.interval'))).values()))\n"
+        "    finally:\n"
+        "        stop(client, cluster)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[(False, '5s')]"
