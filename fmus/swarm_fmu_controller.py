@@ -1,26 +1,37 @@
 """AttitudeController: the paper's fast terminal sliding-mode coordination law for one satellite.
 
 Stateless; every output is a direct-feedthrough function of the inputs just set, computed
-lazily when an output is read (and again in doStep, for masters that read only after a step):
-- s, sigma_BR, omega_BR_B, theta_err_deg depend on the own state and the reference only, so a
-  master can read s_i(t_k) *before* it delivers the neighbours' coordination inputs;
-- torque_cmd_B / torque_B also depend on the coordination inputs K, S, Phi, the network's
-  per-receiver sums (see swarm_fmu.core.control).
+lazily, in two stages, when an output of the stage is read (and in doStep, for masters that read
+only after a step):
+- stage 1, control.tracking: s, sigma_BR, omega_BR_B, theta_err_deg depend on the own state and
+  the reference only, so a master can read s_i(t_k) *before* it delivers the neighbours'
+  coordination inputs; reading them computes only this stage;
+- stage 2, control.torque: torque_cmd_B / torque_B also depend on the coordination inputs K, S,
+  Phi, the network's per-receiver sums (see swarm_fmu.core.control).
+Stale bits (fmus/swarm_fmu_slave.py): a set of the own state or the reference raises TRACKING and
+TORQUE, a set of coord_* raises TORQUE; stage 1 clears TRACKING, stage 2 TORQUE. With both clear
+doStep does nothing (pure_step: the native loader answers it).
 """
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_slave import SwarmSlave, STALE
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE
+from array import array
+
 from swarm_fmu.core import control
 from swarm_fmu.core.inertia import inertia_problems
 from swarm_fmu.core.sliding import Manifold, KINDS
 
 EYE = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 Z3 = (0.0, 0.0, 0.0)
+TRACKING, TORQUE = 1, 2                # stale bits: stage 1 (control.tracking), stage 2 (control.torque)
+BOTH = TRACKING | TORQUE
+NAN = float("nan")
 
 
 class AttitudeController(SwarmSlave):
     description = "Fast terminal sliding-mode attitude coordination controller (swarm-fmu)"
+    pure_step = True                   # doStep only computes stale outputs
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -39,28 +50,32 @@ class AttitudeController(SwarmSlave):
                        "0: as the String manifold says", 0, len(KINDS))
         self.str_param("manifold", "fsm", "sliding manifold: fsm | lsm | tsm (used when manifold_kind = 0)")
         self.bool_param("limit_torque", True, "clip each torque component to +-u_max")
-        own = self.input("sigma_BN", Z3, "own MRP sigma_BN", "1")
-        self.input("omega_BN_B", Z3, "own body rate", "rad/s")
-        self.input("sigma_RN", Z3, "reference MRP sigma_RN", "1")
-        self.input("omega_RN_R", Z3, "reference rate in R", "rad/s")
-        self.input("omega_dot_RN_R", Z3, "reference angular acceleration in R", "rad/s2")
-        self.vr_coord = self.input("coord_K", (0.0,), "network: K_i = sum_j k^i_ij", "1/s")
-        self.input("coord_S", Z3, "network: S_i = sum_j k^j_ij s_j(t - T_ij)", "1/s2")
-        self.input("coord_Phi", (0.0,), "network: Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2)", "rad/s2")
+        own = self.input("sigma_BN", Z3, "own MRP sigma_BN", "1", raises=BOTH)
+        self.input("omega_BN_B", Z3, "own body rate", "rad/s", raises=BOTH)
+        self.input("sigma_RN", Z3, "reference MRP sigma_RN", "1", raises=BOTH)
+        self.input("omega_RN_R", Z3, "reference rate in R", "rad/s", raises=BOTH)
+        self.input("omega_dot_RN_R", Z3, "reference angular acceleration in R", "rad/s2", raises=BOTH)
+        self.vr_coord = self.input("coord_K", (0.0,), "network: K_i = sum_j k^i_ij", "1/s", raises=TORQUE)
+        self.input("coord_S", Z3, "network: S_i = sum_j k^j_ij s_j(t - T_ij)", "1/s2", raises=TORQUE)
+        self.input("coord_Phi", (0.0,), "network: Phi_i = sum_j k^s_ij |s_j(t - T_ij)|^(1/2)", "rad/s2",
+                   raises=TORQUE)
         self.vr_in = own
         n_in = self.vr_coord + 5 - own
         tracking_inputs = list(range(own, own + 12))         # sigma, omega, sigma_RN, omega_RN_R
         all_inputs = list(range(own, own + n_in))
-        self.vr_ucmd = self.output("torque_cmd_B", Z3, "commanded torque before saturation", "N.m", all_inputs)
-        self.vr_u = self.output("torque_B", Z3, "commanded torque after saturation", "N.m", all_inputs)
-        self.vr_s = self.output("s", Z3, "sliding variable s_i", "1/s", tracking_inputs)
-        self.vr_se = self.output("sigma_BR", Z3, "attitude error MRP of B w.r.t. R (short set)", "1", tracking_inputs)
+        self.vr_ucmd = self.output("torque_cmd_B", Z3, "commanded torque before saturation", "N.m", all_inputs,
+                                   needs=BOTH)
+        self.vr_u = self.output("torque_B", Z3, "commanded torque after saturation", "N.m", all_inputs, needs=BOTH)
+        self.vr_s = self.output("s", Z3, "sliding variable s_i", "1/s", tracking_inputs, needs=TRACKING)
+        self.vr_se = self.output("sigma_BR", Z3, "attitude error MRP of B w.r.t. R (short set)", "1", tracking_inputs,
+                                 needs=TRACKING)
         self.vr_we = self.output("omega_BR_B", Z3, "rate error omega_BN_B - C_BR omega_RN_R", "rad/s",
-                                 tracking_inputs)
-        self.vr_theta = self.output("theta_err_deg", (0.0,), "principal attitude error angle", "deg", tracking_inputs)
+                                 tracking_inputs, needs=TRACKING)
+        self.vr_theta = self.output("theta_err_deg", (0.0,), "principal attitude error angle", "deg", tracking_inputs,
+                                    needs=TRACKING)
+        assert self.vr_theta == self.vr_s + 9 and self.vr_u == self.vr_ucmd + 3     # _evaluate's slices
         self.params = None
-        self.tracking = None          # cached stage 1 (own state + reference)
-        self.fresh = False            # outputs reflect the current inputs
+        self.tracking = None          # stage 1 (own state + reference), current unless TRACKING is raised
 
     # the law's parameters -----------------------------------------------------------------
     def _J0(self):
@@ -102,56 +117,47 @@ class AttitudeController(SwarmSlave):
         self.params = control.ControlParams(self._J0(), m, r[self.vr_d0],
                                             r[self.vr_umax] if self.limit_torque else None, r[self.vr_bl])
         self.tracking = None
-        self.fresh = False
-        self._evaluate()
+        self._ctl[STALE] = BOTH
+        self._evaluate(BOTH)
 
     # lazy direct feedthrough -------------------------------------------------------------
-    def inputs_set(self, vrs):
-        if vrs and min(vrs) < self.vr_coord:     # the own state or the reference changed: stage 1 again
-            self.tracking = None
-        self.fresh = False
-
-    def get_real(self, vrs):
-        if not (self._stepping and self._not_real.isdisjoint(vrs)):
-            refused = self._get_refused(vrs)     # also: the preview in Initialization Mode
-            if refused is not None:
-                return refused
-        if not self.fresh and self.initialized:
-            try:
-                self._evaluate()
-            except Exception as e:               # never let an exception reach pythonfmu (fmi2Fatal)
-                self._refuse("fmi2GetReal", f"{self._names(vrs)}: evaluating the law failed: {e!r}")
-                return [float("nan")] * len(vrs)
-        r = self.r
+    def refresh(self, vrs, bits):
+        if not self.initialized:
+            return None
         try:
-            return [r[vr] for vr in vrs]
-        except IndexError:                       # a value reference beyond the last variable
-            return self._get_refused(vrs)
+            self._evaluate(bits)
+        except Exception as e:                   # never let an exception reach pythonfmu (fmi2Fatal)
+            self._refuse("fmi2GetReal", f"{self._names(vrs)}: evaluating the law failed: {e!r}")
+            return [NAN] * len(vrs)
+        return None
 
-    def _evaluate(self):
-        r = self.r
+    def _evaluate(self, bits):
+        """Compute the stages `bits` asks for that are stale (stage 2 needs stage 1 current)."""
+        ctl, r = self._ctl, self.r
+        stale = ctl[STALE]
         tr = self.tracking
-        if tr is None:
+        if stale & TRACKING or tr is None:
             i = self.vr_in
-            tr = self.tracking = control.tracking(self.params, tuple(r[i:i + 3]), tuple(r[i + 3:i + 6]),
-                                                  tuple(r[i + 6:i + 9]), tuple(r[i + 9:i + 12]),
-                                                  tuple(r[i + 12:i + 15]))
-            self.put(self.vr_s, tr.s)
-            self.put(self.vr_se, tr.sigma_e)
-            self.put(self.vr_we, tr.omega_e)
-            r[self.vr_theta] = tr.theta_deg
-        c = self.vr_coord
-        u_cmd, u = control.torque(self.params, tr, r[c], (r[c + 1], r[c + 2], r[c + 3]), r[c + 4])
-        self.put(self.vr_ucmd, u_cmd)
-        self.put(self.vr_u, u)
-        self.fresh = True
+            x = r[i:i + 15].tolist()
+            tr = self.tracking = control.tracking(self.params, tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]),
+                                                  tuple(x[9:12]), tuple(x[12:15]))
+            s, se, we = tr.s, tr.sigma_e, tr.omega_e
+            j = self.vr_s
+            r[j:j + 10] = array("d", (s[0], s[1], s[2], se[0], se[1], se[2], we[0], we[1], we[2], tr.theta_deg))
+            stale &= ~TRACKING
+            ctl[STALE] = stale
+        if bits & TORQUE and stale & TORQUE:
+            c = self.vr_coord
+            u_cmd, u = control.torque(self.params, tr, r[c], (r[c + 1], r[c + 2], r[c + 3]), r[c + 4])
+            r[self.vr_ucmd:self.vr_ucmd + 6] = array("d", (u_cmd[0], u_cmd[1], u_cmd[2], u[0], u[1], u[2]))
+            ctl[STALE] = stale & ~TORQUE
 
     def preview(self):
         self.initialize()
 
     def step(self, t, h):
-        if not self.fresh:
-            self._evaluate()
+        if self._ctl[STALE]:
+            self._evaluate(BOTH)
 
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)

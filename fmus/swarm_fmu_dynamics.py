@@ -6,12 +6,14 @@ applied torque held over the step, shadow-set switching when |sigma_BN| > 1.
 Actuator faults: the applied torque u_a of a step starting at t is `actuator_stuck_B` if
 t >= `actuator_fail_time` (default 1e300: never), else the input torque_B plus `torque_bias_B`
 (exactly torque_B when the bias is zero). `torque_applied_B` outputs u_a for the next step,
-from the torque_B just set (direct feedthrough) and the FMU's time (the end of the last step).
+from the torque_B just set (direct feedthrough) and the FMU's time (the end of the last step):
+at once for a set through pythonfmu, at the next get for one the native loader stored (stale bit
+APPLIED; in StepComplete the same value, as nothing else it depends on changes before a doStep).
 """
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_slave import SwarmSlave, STALE
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE
 
 
 from pythonfmu.enums import Fmi2Status
@@ -22,11 +24,13 @@ from swarm_fmu.core.mrp import short
 
 EYE = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 MAX_SUBSTEPS = 10000                   # one doStep of 10000 RK4 substeps takes ~0.1 s
+APPLIED = 1                            # stale bit: torque_applied_B follows a torque_B set
 
 
 class SatelliteDynamics(SwarmSlave):
     description = "Rigid-body attitude dynamics with MRP kinematics (swarm-fmu)"
     state_attrs = ("sigma", "omega", "shadow_switches", "t_next", "biased")
+    eager_refresh = True               # inputs_set computes at once what refresh computes later
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -36,7 +40,7 @@ class SatelliteDynamics(SwarmSlave):
         self.vr_dist = self.param("disturbance_B", (0.0,) * 3, "constant disturbance torque, body frame", "N.m")
         self.int_param("substeps", 1, f"RK4 substeps per communication step, 1 to {MAX_SUBSTEPS}", 1, MAX_SUBSTEPS)
         self.vr_u = self.input("torque_B", (0.0,) * 3, "control torque to apply (see torque_applied_B), body frame",
-                               "N.m")
+                               "N.m", raises=APPLIED)
         self.vr_sigma = self.output("sigma_BN", (0.0,) * 3, "MRP of body B w.r.t. inertial N (short set)", "1")
         self.vr_omega = self.output("omega_BN_B", (0.0,) * 3, "body rate w.r.t. N in body frame", "rad/s")
         self.int_output("shadow_switches", "number of switches to the MRP shadow set so far")
@@ -48,7 +52,7 @@ class SatelliteDynamics(SwarmSlave):
         self.vr_bias = self.param("torque_bias_B", (0.0,) * 3, "actuator bias added to torque_B before failure", "N.m")
         self.vr_applied = self.output("torque_applied_B", (0.0,) * 3,
                                       "torque the actuators apply over the next step, body frame", "N.m",
-                                      depends_on=range(self.vr_u, self.vr_u + 3))
+                                      depends_on=range(self.vr_u, self.vr_u + 3), needs=APPLIED)
         self.sigma = self.omega = (0.0, 0.0, 0.0)
         self.body = None
         self.t_next = 0.0            # start of the next step: setupExperiment, then t + h
@@ -78,7 +82,11 @@ class SatelliteDynamics(SwarmSlave):
     def _publish(self):
         self.put(self.vr_sigma, self.sigma)
         self.put(self.vr_omega, self.omega)
+        self._publish_applied()
+
+    def _publish_applied(self):
         self.put(self.vr_applied, self.applied(self.t_next))
+        self._ctl[STALE] = 0
 
     def applied(self, t):
         """The torque the actuators apply over a step starting at t (core.actuator.applied)."""
@@ -86,8 +94,10 @@ class SatelliteDynamics(SwarmSlave):
         return actuator.applied(r[u:u + 3], t, r[self.vr_fail], r[s:s + 3], r[b:b + 3])
 
     def inputs_set(self, vrs):
-        a = self.vr_applied
-        self.r[a:a + 3] = self.applied(self.t_next)
+        self._publish_applied()
+
+    def refresh(self, vrs, bits):
+        self._publish_applied()
 
     def step(self, t, h):
         r, d = self.r, self.vr_dist

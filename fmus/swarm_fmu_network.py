@@ -18,14 +18,17 @@ directly on the s of each of its senders (a zero delay reads s_j(t_k)); coord_K 
 only. doStep(t_k, h) commits sample k and moves to t_{k+1}. A master that reads the outputs only
 after doStep, without setting fresh inputs first, sees sample k+1 = s_j(t_k): the ZOH of the
 stale inputs. State (get/set FMU state): the grid index and the samples so far.
+
+Not fresh (the stale bit STORE: an input set, a step, initialization): the next get of any variable
+evaluates first, as before; the native loader serves gets only while it is clear.
 """
 import re
 from pathlib import Path
 
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE
+    from swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE, STALE
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STEP_COMPLETE, INITIALIZATION_MODE, STALE
 
 import numpy as np
 from pythonfmu.enums import Fmi2Status
@@ -41,6 +44,7 @@ def var_prefix(name):
 
 
 EVALUATING = (STEP_COMPLETE, INITIALIZATION_MODE)   # states in which a read evaluates the network
+STORE = 1                              # stale bit: the outputs do not reflect the current inputs
 
 
 class SwarmNetwork(SwarmSlave):
@@ -54,20 +58,26 @@ class SwarmNetwork(SwarmSlave):
         self.n, self.h = len(names), float(t["h"])
         self.n_steps = t["delay"].shape[0] - 1
         self.description = f"{self.description}; scenario {str(t['scenario'])!r}, {len(snd)} links"
-        vrs = [self.input(f"{name}.s", (0.0,) * 3, f"sliding variable s of {name}", "1/s") for name in names]
+        vrs = [self.input(f"{name}.s", (0.0,) * 3, f"sliding variable s of {name}", "1/s", raises=STORE)
+               for name in names]
         self.vr_s = vrs[0]
         outs = []
         for i, name in enumerate(names):
             senders = sorted({j for j, r in zip(snd, rcv) if r == i})
             deps = [vrs[j] + c for j in senders for c in range(3)]
-            outs.append(self.output(f"{name}.coord_K", (0.0,), f"K of {name}: sum of k^i over its links", "1/s"))
-            self.output(f"{name}.coord_S", (0.0,) * 3, f"S of {name}: sum of k^j s_j(t - T)", "1/s2", deps)
-            self.output(f"{name}.coord_Phi", (0.0,), f"Phi of {name}: sum of k^s |s_j(t - T)|^1/2", "rad/s2", deps)
+            outs.append(self.output(f"{name}.coord_K", (0.0,), f"K of {name}: sum of k^i over its links", "1/s",
+                                    needs=STORE))
+            self.output(f"{name}.coord_S", (0.0,) * 3, f"S of {name}: sum of k^j s_j(t - T)", "1/s2", deps,
+                        needs=STORE)
+            self.output(f"{name}.coord_Phi", (0.0,), f"Phi of {name}: sum of k^s |s_j(t - T)|^1/2", "rad/s2", deps,
+                        needs=STORE)
         self.vr_out = outs[0]            # n blocks [K, S1, S2, S3, Phi], one per receiver
+        for vr in self.vars:             # a read of any variable evaluates first
+            self._needs[vr] = STORE
         self.net = None
         self.k = 0                     # grid index of the FMU's current time
         self.samples = []              # s of every satellite (3n floats) at t_0 .. t_k (last: tentative)
-        self.fresh = False             # outputs reflect the current inputs
+        self._ctl[STALE] = STORE       # clear: the outputs reflect the current inputs
         self.start_time = 0.0
 
     def experiment(self, start_time, stop_time, tolerance):
@@ -83,7 +93,8 @@ class SwarmNetwork(SwarmSlave):
         faults = make.faults_from_json(str(t["faults"]))
         self.net = Network(self.n, t["senders"], t["receivers"], self.h, t["delay"], t["k_i"],
                                   t["k_j"], t["k_s"], **({"faults": faults} if faults is not None else {}))
-        self.k, self.samples, self.fresh = 0, [], False
+        self.k, self.samples = 0, []
+        self._ctl[STALE] = STORE
 
     # ---- the history: sample k is replaced while the FMU is at t_k ----------------------------
     def _store(self, k):
@@ -101,29 +112,18 @@ class SwarmNetwork(SwarmSlave):
         self._store(self.k)
         rows = self.net.coordination_rows(self.k)
         self.put(self.vr_out, [x for row in rows for x in row])
-        self.fresh = True
+        self._ctl[STALE] = 0
 
     # ---- FMI -----------------------------------------------------------------------------------
-    def inputs_set(self, vrs):
-        self.fresh = False
-
-    def get_real(self, vrs):
-        if not (self._stepping and self._not_real.isdisjoint(vrs)):
-            refused = self._get_refused(vrs)
-            if refused is not None:
-                return refused
-        if not self.fresh and self.net is not None and self.state in EVALUATING:
+    def refresh(self, vrs, bits):
+        if self.net is not None and self.state in EVALUATING:
             try:
                 self._evaluate()
             except Exception as e:    # never let an exception reach pythonfmu (fmi2Fatal)
                 self.invalid = f"evaluating the outputs at t = {self.k * self.h:g} s failed: {e!r}"
                 self._refuse("fmi2GetReal", f"{self._names(vrs)}: {self.invalid}")
                 return [float("nan")] * len(vrs)
-        r = self.r
-        try:
-            return [r[vr] for vr in vrs]
-        except IndexError:            # a value reference beyond the last variable
-            return self._get_refused(vrs)
+        return None
 
     def step(self, t, h):
         k = round(t / self.h)
@@ -141,7 +141,8 @@ class SwarmNetwork(SwarmSlave):
                      Fmi2Status.discard)
             return False
         self._store(k)                 # commit s_j(t_k): the inputs as they are now
-        self.k, self.fresh = k + 1, False
+        self.k = k + 1
+        self._ctl[STALE] = STORE
         return True
 
     # ---- whole state ---------------------------------------------------------------------------
@@ -153,8 +154,8 @@ class SwarmNetwork(SwarmSlave):
         if self.invalid is None and self.net is not None:
             self.initialize()
             for k, s in enumerate(state["samples"]):
-                self.r[self.vr_s:self.vr_s + 3 * self.n] = s
+                self.put(self.vr_s, s)
                 self._store(k)
-            self.r[:] = state["r"]
+            self._set_r(state["r"])
             self.k = state["k"]
-        self.fresh = False
+        self._ctl[STALE] = STORE

@@ -1,8 +1,9 @@
 """Shared base of the swarm-fmu FMU slaves (bundled into every .fmu next to its script).
 
 What it adds to pythonfmu's Fmi2Slave:
-- every Real lives in one flat list `self.r`, indexed by value reference, with fast
-  `get_real`/`set_real` overrides (no per-variable lambda calls on the hot path);
+- every Real lives in one flat array `self.r` (array.array('d'), nan for the other types),
+  indexed by value reference, with fast `get_real`/`set_real` overrides (no per-variable lambda
+  calls on the hot path), shared with the native loader (the fast path, below);
 - vector variables `name[1]..name[n]` registered in one call, each Real with its unit
   (`UnitDefinitions` with SI base-unit exponents, `unit=` and `displayUnit=` in the XML);
 - a strict FMI 2.0 Co-Simulation state machine (below);
@@ -51,9 +52,37 @@ Without the loader (the FMU was built where no C compiler was found), the host t
 pythonfmu's binary directly: a refused doStep returns fmi2Discard, every other refused call
 fmi2OK, and the fmi2Error message reaches the host's logger only if it instantiated with
 loggingOn = true.
+
+The fast path. Once a slave is constructed (every variable declared), `_share` fixes the size of
+`self.r` (a memoryview pins it: it is never resized or moved) and builds `self._ctl`, a uint32
+array: magic, n, mode, stale bits, then per value reference a get flag and a set flag (layout in
+fmus/loader/swarm_fmu_loader.c). While pythonfmu instantiates (or resets) the slave, `_register`
+hands both addresses to the loader in front of pythonfmu (binaries/linux64/<model>.so, already
+loaded, through ctypes); only the loader instantiating on this thread takes them. From then on
+the loader answers, in C and without entering Python:
+- fmi2GetReal in StepComplete when every value reference is a Real whose stale bits are clear;
+- fmi2SetReal in StepComplete when every value reference is an input (it stores the values and
+  raises the inputs' stale bits, as set_real does);
+- fmi2DoStep of a model with `pure_step` (the controller) in StepComplete, with no stale bit
+  raised and a finite step > 0 at a finite time (its doStep then does nothing);
+which is exactly what this base would answer (it logs nothing there). Everything else, a call in
+another state, n = 0, an unknown or non-Real value reference, a set on an output or a parameter,
+an output with a stale bit raised (the model computes it in `refresh`, then later gets are
+served in C), a refused call, goes through pythonfmu to this base, unchanged. Lazy outputs: an
+input declared with `raises=bits` raises those stale bits when set (here or in the loader); an
+output declared with `needs=bits` is computed by `refresh(vrs, bits)` before it is read; the
+model clears the bits when it computes. `_enter` keeps the loader's mode current (only
+StepComplete allows the fast path); get/set FMU state capture and restore the stale bits. A
+subclass that overrides get_real gets no fast gets, set_real or inputs_set no fast sets (unless
+it declares `eager_refresh`: its inputs_set computes at once what refresh would later, from the
+same values), do_step or step no fast doSteps. Without a loader (built without a C compiler, the
+build's own instantiation, a slave made in-process) nothing registers and every call goes
+through pythonfmu as before.
 """
 import math
+import os
 import traceback
+from array import array
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean, String
@@ -94,22 +123,88 @@ UNITS = {
 DISPLAY = {"rad": "deg", "rad/s": "deg/s"}     # displayUnit of variables in these units
 
 
+# The block shared with the native loader (fmus/loader/swarm_fmu_loader.c, "The fast path").
+FAST_MAGIC = 0x53574650              # ctl[0]; ctl[1] = n, ctl[2] = mode, ctl[3] = stale bits
+FAST_GET, FAST_SET, FAST_STEP = 1, 2, 4
+FAST_FLAG, FAST_BITS = 0x80000000, 0x7FFFFFFF
+MODE, STALE, HDR = 2, 3, 4
+REGISTER = "swarm_fmu_loader_register"
+_loaders = {}                        # dlopen handle -> ctypes library: loaders that took a registration
+
+
+def _register(slave):
+    """Hand the slave's buffers to the loader instantiating it (see SwarmSlave._share): True if it
+    took them. The loader is binaries/linux64/<model>.so next to resources/, already loaded by the
+    host (RTLD_NOLOAD: nothing is loaded here), or one that took a registration before (the unpack
+    folder may be gone); only the one in fmi2Instantiate/fmi2Reset on this thread accepts."""
+    if not slave.resources or array("I").itemsize != 4 or array("d").itemsize != 8:
+        return False
+    import ctypes
+    libs = []
+    path = os.path.join(slave.resources, os.pardir, "binaries", "linux64", f"{slave.modelName}.so")
+    try:
+        libs.append(ctypes.CDLL(os.path.normpath(path), mode=os.RTLD_NOLOAD | os.RTLD_LOCAL))
+    except OSError:
+        pass
+    libs += list(_loaders.values())
+    for lib in libs:
+        try:
+            fn = getattr(lib, REGISTER)
+        except AttributeError:       # pythonfmu's binary alone (built without the loader)
+            continue
+        fn.restype, fn.argtypes = ctypes.c_int, (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32)
+        if fn(slave.r.buffer_info()[0], slave._ctl.buffer_info()[0], len(slave.r)):
+            _loaders.setdefault(lib._handle, lib)
+            return True
+    return False
+
+
+def _declared(cls, flag, *methods):
+    """cls has the class attribute `flag` true, from a class whose `methods` it still uses (a
+    subclass that overrides one of them does not inherit the promise)."""
+    owner = next((c for c in cls.__mro__ if flag in c.__dict__), None)
+    return bool(owner is not None and owner.__dict__[flag]
+                and all(getattr(cls, m) is getattr(owner, m) for m in methods))
+
+
+class _Sharing(type(Fmi2Slave)):
+    """Runs SwarmSlave._share once a slave is fully constructed (its variables all declared)."""
+
+    def __call__(cls, *args, **kwargs):
+        slave = super().__call__(*args, **kwargs)
+        slave._share()
+        return slave
+
+
 def _unsigned(vr):
     """pythonfmu passes an fmi2ValueReference >= 2^31 as a negative int."""
     return vr + 2 ** 32 if isinstance(vr, int) and vr < 0 else vr
 
 
-class SwarmSlave(Fmi2Slave):
+class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
     """Base class: subclasses declare variables with `param`/`input`/`output` and implement
-    `validate()` -> list of problems, `initialize()`, `step(t, h)` and `state_attrs`."""
+    `validate()` -> list of problems, `initialize()`, `step(t, h)` and `state_attrs`.
+
+    Lazy outputs: an input may raise stale bits (`input(..., raises=bits)`, on every successful
+    setReal, here or in the loader), an output may need them clear (`output(..., needs=bits)`);
+    `refresh(vrs, stale)` computes what a get of vrs needs and clears those bits in
+    `self._ctl[STALE]`."""
 
     author = "swarm-fmu"
     license = "MIT"
     state_attrs: tuple = ()          # internal attributes captured by get/set FMU state
+    pure_step = False                # doStep does nothing when no stale bit is raised (FAST_STEP)
+    eager_refresh = False            # inputs_set only computes at once what refresh would later
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.r = []                  # Real values by value reference (None for other types)
+        self.r = array("d")          # Real values by value reference (nan for other types), fixed size once shared
+        self._ctl = array("I", (FAST_MAGIC, 0, 0, 0))     # the loader's block, completed by _share
+        self._raises = {}            # input vr -> stale bits a set raises
+        self._needs = {}             # vr -> stale bits a get needs clear
+        self._raise = self._need = None      # by vr: stale bits a set raises, a get needs (lists, from _share)
+        self.shared = False          # the loader serves fast gets/sets from self.r
+        self._fast_mode = 0
         self.invalid = None          # str: why the parameters were refused
         self.initialized = False     # exitInitializationMode done
         self._deps = {}              # output vr -> list of input vrs it depends on (None = all)
@@ -124,6 +219,7 @@ class SwarmSlave(Fmi2Slave):
     def _enter(self, state):
         self.state = state
         self._stepping = state == STEP_COMPLETE                # the fast paths' one test
+        self._ctl[MODE] = self._fast_mode if self._stepping else 0
         self._set_fast = self._inputs if state in SET_STATES else EMPTY
         if self._stepping:           # what a fast getReal must not see: other types, negative vrs
             n = len(self.vars)
@@ -170,7 +266,7 @@ class SwarmSlave(Fmi2Slave):
             raise ValueError(f"{name}: unit {unit!r} is not one of {', '.join(UNITS)}")
         vr = len(self.vars)
         self.r.append(float(start))
-        r = self.r
+        r = self.r                   # the same array for the slave's life (never resized once shared)
         setter = None if causality == OUTPUT else (lambda v, vr=vr: r.__setitem__(vr, v))
         self.register_variable(Real(name, causality=causality, description=description,
                                     variability=variability, initial=initial,
@@ -196,38 +292,44 @@ class SwarmSlave(Fmi2Slave):
             self._allow_inf.update(range(first, first + len(starts)))
         return first
 
-    def input(self, name, starts, description, unit):
-        return self._many(name, starts, INPUT, description, unit, variability=Fmi2Variability.continuous)
+    def input(self, name, starts, description, unit, raises=0):
+        """Real input(s); a set raises the stale bits `raises` (outputs to compute again)."""
+        first = self._many(name, starts, INPUT, description, unit, variability=Fmi2Variability.continuous)
+        for vr in range(first, first + len(starts)):
+            self._raises[vr] = raises
+        return first
 
-    def output(self, name, starts, description, unit, depends_on=()):
+    def output(self, name, starts, description, unit, depends_on=(), needs=0):
+        """Real output(s); a get first has `refresh` clear the stale bits `needs`."""
         first = self._many(name, starts, OUTPUT, description, unit,
                            variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact)
         for vr in range(first, first + len(starts)):
             self._deps[vr] = list(depends_on)
+            self._needs[vr] = needs
         return first
 
     def int_param(self, name, start, description, lo, hi):
         """Fixed Integer parameter in [lo, hi] (min/max in the XML)."""
-        self.r.append(None)
+        self.r.append(math.nan)
         setattr(self, name, int(start))
         self.register_variable(Integer(name, causality=PARAM, variability=Fmi2Variability.fixed,
                                        description=description))
         self._bounds[len(self.vars) - 1] = (lo, hi)
 
     def str_param(self, name, start, description):
-        self.r.append(None)
+        self.r.append(math.nan)
         setattr(self, name, str(start))
         self.register_variable(String(name, causality=PARAM, variability=Fmi2Variability.fixed,
                                       description=description))
 
     def bool_param(self, name, start, description):
-        self.r.append(None)
+        self.r.append(math.nan)
         setattr(self, name, bool(start))
         self.register_variable(Boolean(name, causality=PARAM, variability=Fmi2Variability.fixed,
                                        description=description))
 
     def int_output(self, name, description):
-        self.r.append(None)
+        self.r.append(math.nan)
         setattr(self, name, 0)
         self.register_variable(Integer(name, causality=OUTPUT, variability=Fmi2Variability.discrete,
                                        initial=Fmi2Initial.exact, description=description))
@@ -237,21 +339,65 @@ class SwarmSlave(Fmi2Slave):
         return tuple(self.r[vr:vr + n])
 
     def put(self, vr, values):
-        self.r[vr:vr + len(values)] = values
+        self.r[vr:vr + len(values)] = array("d", values)
+
+    # ---- sharing self.r with the native loader -------------------------------------------------
+    def _share(self):
+        """Once every variable is declared: fix the size of self.r, build the loader's block (see
+        fmus/loader/swarm_fmu_loader.c) and hand both to the loader (_register). Fast gets: every
+        Real, unless a stale bit it needs is raised; fast sets: inputs, if the subclass keeps the
+        base's set_real and inputs_set; fast doSteps: if it declares pure_step."""
+        n = len(self.r)
+        cls = type(self)
+        flags = [0] * (2 * n)
+        if cls.get_real is SwarmSlave.get_real:
+            for vr in self._reals:
+                flags[vr] = FAST_FLAG | self._needs.get(vr, 0)
+        if cls.set_real is SwarmSlave.set_real and (cls.inputs_set is SwarmSlave.inputs_set
+                                                    or _declared(cls, "eager_refresh", "inputs_set", "refresh")):
+            for vr in self._inputs:
+                flags[n + vr] = FAST_FLAG | self._raises.get(vr, 0)
+        self._raise = [self._raises.get(vr, 0) for vr in range(n)]
+        self._need = [self._needs.get(vr, 0) for vr in range(n)]
+        self._ctl = array("I", [FAST_MAGIC, n, 0, self._ctl[STALE]] + flags)
+        self._pin = (memoryview(self.r), memoryview(self._ctl))  # neither can be resized now
+        pure = cls.do_step is SwarmSlave.do_step and _declared(cls, "pure_step", "step", "refresh")
+        self._fast_mode = FAST_GET | FAST_SET | (FAST_STEP if pure else 0)
+        self._enter(self.state)
+        try:
+            self.shared = _register(self)
+        except Exception:            # no ctypes, no loader: every call goes through pythonfmu
+            self.shared = False
 
     # ---- fast value access ---------------------------------------------------------------
     def get_real(self, vrs):
-        if self._stepping and self._not_real.isdisjoint(vrs):
-            r = self.r
+        if not (self._stepping and self._not_real.isdisjoint(vrs)):
+            refused = self._get_refused(vrs)     # also: the preview in Initialization Mode
+            if refused is not None:
+                return refused
+        stale = self._ctl[STALE]
+        if stale:                    # outputs to compute first, if vrs needs them
+            need, needs = 0, self._need
             try:
-                return [r[vr] for vr in vrs]
+                for vr in vrs:
+                    need |= needs[vr]
             except IndexError:       # a value reference beyond the last variable
-                pass
-        return self._get_refused(vrs) or self._read(vrs)
-
-    def _read(self, vrs):
+                return self._get_refused(vrs)
+            if need & stale:
+                failed = self.refresh(vrs, need & stale)
+                if failed is not None:
+                    return failed
         r = self.r
-        return [r[vr] for vr in vrs]
+        try:
+            return [r[vr] for vr in vrs]
+        except IndexError:           # a value reference beyond the last variable
+            return self._get_refused(vrs)
+
+    def refresh(self, vrs, bits):
+        """A get of vrs needs the raised stale bits `bits` cleared: compute those outputs (and
+        clear their bits in self._ctl[STALE]); return None, or the values to return after logging
+        why that failed."""
+        return None
 
     def _get_refused(self, vrs, function="fmi2GetReal", kind=Real, fill=math.nan):
         """None if the get may go ahead (previewing the outputs in Initialization Mode), else
@@ -279,13 +425,17 @@ class SwarmSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         if not self._set_fast.issuperset(vrs) and not self._may_set(vrs, values):
             return
-        r = self.r
+        r, up, bits = self.r, self._raise, 0
         for vr, v in zip(vrs, values):
             r[vr] = v
+            bits |= up[vr]
+        if bits:
+            self._ctl[STALE] |= bits
         self.inputs_set(vrs)
 
     def inputs_set(self, vrs):
-        """Called after values were stored by fmi2SetReal (the subclass's direct feedthrough)."""
+        """Called after values were stored by fmi2SetReal, through pythonfmu only (a subclass that
+        overrides it gets no fast sets): prefer `raises` and `refresh`."""
 
     def _may_set(self, vrs, values, function="fmi2SetReal", kind=Real):
         """True if every value may be set now (inputs and parameters, by the state machine);
@@ -426,15 +576,24 @@ class SwarmSlave(Fmi2Slave):
 
     # ---- whole-state save/restore ------------------------------------------------------------
     def _get_fmu_state(self):
-        state = {"r": list(self.r), "invalid": self.invalid, "fmi_state": self.state,
+        reals = self._reals
+        state = {"r": [x if vr in reals else None for vr, x in enumerate(self.r)], "stale": self._ctl[STALE],
+                 "invalid": self.invalid, "fmi_state": self.state,
                  "initialized": self.initialized, "why": self.why}
         for name in self.state_attrs:
             v = getattr(self, name)
             state[name] = list(v) if isinstance(v, tuple) else v
         return state
 
+    def _set_r(self, values):
+        """Restore self.r in place (its size is fixed: the loader holds its address)."""
+        if len(values) != len(self.r):
+            raise ValueError(f"an FMU state of {len(values)} values, not {len(self.r)}: not one of this FMU")
+        self.r[:] = array("d", [math.nan if x is None else x for x in values])
+
     def _set_fmu_state(self, state):
-        self.r[:] = state["r"]
+        self._set_r(state["r"])
+        self._ctl[STALE] = state.get("stale", 0)
         self.invalid = state["invalid"]
         self.initialized = state.get("initialized", self.initialized)
         self.why = state.get("why")

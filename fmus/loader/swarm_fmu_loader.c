@@ -36,6 +36,30 @@
  * loading the binary, so it runs first and calls the binary's finalizePythonInterpreter(): the
  * pointer is null before either destruction, and both become no-ops.
  *
+ * The fast path (fmi2GetReal, fmi2SetReal, and fmi2DoStep of a model that declares its step pure).
+ * Every Real of a swarm-fmu slave lives in one fixed-size buffer of doubles indexed by value
+ * reference (`self.r`, an array.array('d') never resized), next to a small uint32 block `ctl`:
+ *   ctl[0] FAST_MAGIC, ctl[1] n (value references 0..n-1), ctl[2] mode, ctl[3] stale bits,
+ *   ctl[4 + vr]      FAST_FLAG if a get of vr may be served here, | the stale bits it must not have,
+ *   ctl[4 + n + vr]  FAST_FLAG if a set of vr may be stored here (inputs), | the stale bits it raises.
+ * The Python slave keeps mode (FAST_GET | FAST_SET [| FAST_STEP] in StepComplete, 0 in every other
+ * state) and the stale bits (raised by the sets, cleared when it recomputes the outputs) current;
+ * during fmi2Instantiate and fmi2Reset its constructor hands both addresses to this loader
+ * (swarm_fmu_loader_register, through ctypes) and the loader keeps them with the instance. Then:
+ *   - fmi2GetReal: in mode FAST_GET, if every value reference is < n, fast-readable and none of
+ *     the stale bits it depends on is raised, the values are copied from the buffer here;
+ *   - fmi2SetReal: in mode FAST_SET, if every value reference is < n and an input, the values are
+ *     stored in the buffer (in order, so the last of a repeated one wins) and their stale bits raised;
+ *   - fmi2DoStep: in mode FAST_STEP, with no stale bit raised, h > 0 finite and t finite, fmi2OK
+ *     (the controller: its doStep only evaluates outputs that are not fresh);
+ * exactly what the Python slave would do there (it logs nothing in those cases). Every other call
+ * (n = 0, a NULL array, another state, an unknown or non-Real value reference, a set on an output or
+ * a parameter, an output that must be computed first) goes to pythonfmu as before, unchanged. The
+ * loader forgets the buffer before fmi2Reset and fmi2FreeInstance (pythonfmu drops the Python
+ * instance that owns it) and after any call returning fmi2Fatal. Without a registration (no loader
+ * at the slave's path, a build without it, ctypes missing) everything goes through pythonfmu.
+ * swarm_fmu_loader_stats(component, counts) reports how many calls took which path (tests).
+ *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
  *   cc -shared -fPIC -O2 -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11 -Wl,-z,nodelete
  *      -o <model>.so swarm_fmu_loader.c -ldl -lpthread
@@ -45,6 +69,7 @@
 #include <dlfcn.h>
 #include <limits.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -334,6 +359,15 @@ static void resources_dir(fmi2String uri, char *out, size_t n)
 
 /* ---- per-instance record: the host's logger and the worst status logged in a call ---------- */
 #define INST_MAGIC 0x53574d49u            /* "SWMI" */
+#define FAST_MAGIC 0x53574650u            /* "SWFP": the slave's ctl block */
+#define FAST_GET 1u                       /* ctl[2] bits */
+#define FAST_SET 2u
+#define FAST_STEP 4u
+#define FAST_FLAG 0x80000000u             /* per-vr: may be served here */
+#define FAST_BITS 0x7fffffffu             /* per-vr: stale bits */
+#define FAST_HDR 4
+#define FAST_MAX_N 1000000u
+enum { STAT_GET_FAST, STAT_SET_FAST, STAT_STEP_FAST, STAT_GET_FWD, STAT_SET_FWD, STAT_STEP_FWD, STAT_N };
 
 typedef struct {
     unsigned magic;
@@ -346,7 +380,34 @@ typedef struct {
     size_t ncats;
     char **cats;                          /* the host's categories (copies), none: all */
     char *name;                           /* the instance name, for the loader's own messages */
+    double *fast_r;                       /* the slave's Reals by value reference (NULL: no fast path) */
+    uint32_t *fast_ctl;                   /* its header and per-vr flags (see the top of this file) */
+    uint32_t fast_n;                      /* value references 0 .. fast_n - 1 */
+    unsigned long long count[STAT_N];     /* calls served here / forwarded, by kind */
 } Inst;
+
+/* ---- the fast path: see the top of this file --------------------------------------------------- */
+static __thread Inst *registering;        /* the instance in fmi2Instantiate/fmi2Reset on this thread */
+
+static void fast_off(Inst *r)
+{
+    r->fast_r = NULL;
+    r->fast_ctl = NULL;
+    r->fast_n = 0;
+}
+
+/* Called by the Python slave's constructor (ctypes) while pythonfmu instantiates it: 1 if this
+ * loader is instantiating or resetting an instance on this thread and the block is well formed. */
+int swarm_fmu_loader_register(double *reals, uint32_t *ctl, uint32_t n)
+{
+    Inst *r = registering;
+    if (!r || !reals || !ctl || n == 0 || n > FAST_MAX_N || ctl[0] != FAST_MAGIC || ctl[1] != n)
+        return 0;
+    r->fast_r = reals;
+    r->fast_ctl = ctl;
+    r->fast_n = n;
+    return 1;
+}
 
 static void free_cats(Inst *r)
 {
@@ -446,7 +507,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         r->cb = *functions;
     r->cb.logger = relay;                 /* pythonfmu's debug logging is always on: relay filters */
     r->cb.componentEnvironment = r;
+    registering = r;                      /* the slave's constructor registers its buffer */
     r->inner = inner.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &r->cb, visible, fmi2True);
+    registering = NULL;
     if (!r->inner) {
         r->magic = 0;
         free(r->name);
@@ -466,14 +529,26 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         if (!r || !inner.fn) return fmi2Error;                  \
         r->worst = fmi2OK;                                      \
         fmi2Status st_ = inner.fn args;                         \
-        return st_ > r->worst ? st_ : r->worst;                 \
+        return done(r, st_);                                    \
     }
+
+/* The status of a forwarded call: the worse of what pythonfmu returned and what it logged. After
+ * fmi2Fatal pythonfmu may have dropped the Python instance, and with it the shared buffer. */
+static fmi2Status done(Inst *r, fmi2Status st)
+{
+    if (r->worst > st)
+        st = r->worst;
+    if (st >= fmi2Fatal)
+        fast_off(r);
+    return st;
+}
 
 void fmi2FreeInstance(fmi2Component c)
 {
     Inst *r = inst(c);
     if (!r)
         return;
+    fast_off(r);                          /* pythonfmu drops the Python instance and its buffer */
     inner.FreeInstance(r->inner);
     r->magic = 0;
     free_cats(r);
@@ -518,15 +593,141 @@ FWD(SetupExperiment, (fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Rea
 FWD(EnterInitializationMode, (fmi2Component c), (r->inner))
 FWD(ExitInitializationMode, (fmi2Component c), (r->inner))
 FWD(Terminate, (fmi2Component c), (r->inner))
-FWD(Reset, (fmi2Component c), (r->inner))
-FWD(GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (r->inner, vr, n, v))
-FWD(GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]), (r->inner, vr, n, v))
-FWD(GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]), (r->inner, vr, n, v))
-FWD(GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]), (r->inner, vr, n, v))
-FWD(SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]), (r->inner, vr, n, v))
-FWD(SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (r->inner, vr, n, v))
-FWD(SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (r->inner, vr, n, v))
-FWD(SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]), (r->inner, vr, n, v))
+
+/* pythonfmu's reset makes a new Python instance (after dropping the old one and its buffer): it
+ * registers its own buffer during the call. */
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Inst *r = inst(c);
+    if (!r || !inner.Reset)
+        return fmi2Error;
+    fast_off(r);
+    r->worst = fmi2OK;
+    registering = r;
+    fmi2Status st = inner.Reset(r->inner);
+    registering = NULL;
+    return done(r, st);
+}
+
+/* A value-reference or value array that is NULL while n > 0: refused here (pythonfmu would
+ * dereference it), with one message, as the slave refuses a bad call. */
+static int null_arrays(Inst *r, const char *fn, size_t n, const void *vr, const void *v)
+{
+    if (n == 0 || (vr && v))
+        return 0;
+    char msg[160];
+    snprintf(msg, sizeof msg, "%s: %s: the %s array is NULL but nvr = %zu", r->name ? r->name : "?", fn,
+             vr ? "value" : "value reference", n);
+    relay(r, r->name ? r->name : "?", fmi2Error, "logStatusError", msg);
+    return 1;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{
+    Inst *r = inst(c);
+    if (!r || !inner.GetReal)
+        return fmi2Error;
+    if (null_arrays(r, "fmi2GetReal", n, vr, v))
+        return fmi2Error;
+    const uint32_t *ctl = r->fast_ctl;
+    if (ctl && n && (ctl[2] & FAST_GET)) {
+        const uint32_t m = r->fast_n, stale = ctl[3] & FAST_BITS, *flag = ctl + FAST_HDR;
+        size_t i;
+        for (i = 0; i < n; i++) {
+            const uint32_t k = vr[i];
+            if (k >= m || !(flag[k] & FAST_FLAG) || (flag[k] & stale))
+                break;
+        }
+        if (i == n) {
+            const double *x = r->fast_r;
+            for (i = 0; i < n; i++)
+                v[i] = x[vr[i]];
+            r->count[STAT_GET_FAST]++;
+            return fmi2OK;
+        }
+    }
+    r->count[STAT_GET_FWD]++;
+    r->worst = fmi2OK;
+    return done(r, inner.GetReal(r->inner, vr, n, v));
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
+{
+    Inst *r = inst(c);
+    if (!r || !inner.SetReal)
+        return fmi2Error;
+    if (null_arrays(r, "fmi2SetReal", n, vr, v))
+        return fmi2Error;
+    uint32_t *ctl = r->fast_ctl;
+    if (ctl && n && (ctl[2] & FAST_SET)) {
+        const uint32_t m = r->fast_n, *flag = ctl + FAST_HDR + m;
+        uint32_t raise = 0;
+        size_t i;
+        for (i = 0; i < n; i++) {
+            const uint32_t k = vr[i];
+            if (k >= m || !(flag[k] & FAST_FLAG))
+                break;
+            raise |= flag[k];
+        }
+        if (i == n) {
+            double *x = r->fast_r;
+            for (i = 0; i < n; i++)
+                x[vr[i]] = v[i];
+            ctl[3] |= raise & FAST_BITS;
+            r->count[STAT_SET_FAST]++;
+            return fmi2OK;
+        }
+    }
+    r->count[STAT_SET_FWD]++;
+    r->worst = fmi2OK;
+    return done(r, inner.SetReal(r->inner, vr, n, v));
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+{
+    Inst *r = inst(c);
+    if (!r || !inner.DoStep)
+        return fmi2Error;
+    const uint32_t *ctl = r->fast_ctl;
+    /* x - x == 0 exactly when x is finite, as the slave tests it */
+    if (ctl && (ctl[2] & FAST_STEP) && !(ctl[3] & FAST_BITS) && h > 0.0 && h - h == 0.0 && t - t == 0.0) {
+        r->count[STAT_STEP_FAST]++;
+        return fmi2OK;
+    }
+    r->count[STAT_STEP_FWD]++;
+    r->worst = fmi2OK;
+    return done(r, inner.DoStep(r->inner, t, h, noSetPrior));
+}
+
+/* For tests: the calls of instance c served here and forwarded, {get, set, doStep served here,
+ * get, set, doStep forwarded}; returns 0 if c is not an instance of this loader, 2 if it has the
+ * fast path now, else 1. */
+int swarm_fmu_loader_stats(fmi2Component c, unsigned long long counts[STAT_N])
+{
+    Inst *r = inst(c);
+    if (!r)
+        return 0;
+    if (counts)
+        memcpy(counts, r->count, sizeof r->count);
+    return r->fast_ctl ? 2 : 1;
+}
+
+/* The other get/set calls: forwarded, after refusing NULL arrays with n > 0. */
+#define FWD_ARRAYS(fn, T)                                                                   \
+    fmi2Status fmi2##fn(fmi2Component c, const fmi2ValueReference vr[], size_t n, T v[])   \
+    {                                                                                       \
+        Inst *r = inst(c);                                                                  \
+        if (!r || !inner.fn) return fmi2Error;                                              \
+        if (null_arrays(r, "fmi2" #fn, n, vr, v)) return fmi2Error;                         \
+        r->worst = fmi2OK;                                                                  \
+        return done(r, inner.fn(r->inner, vr, n, v));                                       \
+    }
+FWD_ARRAYS(GetInteger, fmi2Integer)
+FWD_ARRAYS(GetBoolean, fmi2Boolean)
+FWD_ARRAYS(GetString, fmi2String)
+FWD_ARRAYS(SetInteger, const fmi2Integer)
+FWD_ARRAYS(SetBoolean, const fmi2Boolean)
+FWD_ARRAYS(SetString, const fmi2String)
 FWD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
 FWD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (r->inner, s))
 FWD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
@@ -539,7 +740,6 @@ FWD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], si
                               const fmi2Real v[]), (r->inner, vr, n, order, v))
 FWD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
                                fmi2Real v[]), (r->inner, vr, n, order, v))
-FWD(DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (r->inner, t, h, noSetPrior))
 FWD(CancelStep, (fmi2Component c), (r->inner))
 FWD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (r->inner, k, v))
 FWD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (r->inner, k, v))
