@@ -67,9 +67,16 @@ def check_fmus(scenario, fmu_paths: dict):
     return wiring, list(dict.fromkeys(problems))
 
 
-def make_plant(scenario, engine: str, fmu_dir=None) -> Plant:
-    """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct".
-    Raises FmuInterfaceError (every problem) if the scenario's own FMUs do not fit."""
+def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant:
+    """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct";
+    ``processes`` > 1: the FMU engine's instances over that many worker processes
+    (plant_procs.ProcessPlant). Raises FmuInterfaceError (every problem) if the scenario's own
+    FMUs do not fit, or cannot be split over processes (plant_procs.ProcessesRefused)."""
+    if processes > 1:
+        from .plant_procs import ProcessesRefused, refusal
+        why = refusal(scenario, engine, processes)
+        if why is not None:
+            raise ProcessesRefused([why])
     if engine == "direct":
         if scenario.uses_own_fmus:
             raise DirectEngineRefused(["the direct engine runs the built-in models only; this scenario names"
@@ -84,6 +91,9 @@ def make_plant(scenario, engine: str, fmu_dir=None) -> Plant:
         wiring, problems = check_fmus(scenario, paths)
         if problems:
             raise FmuInterfaceError(problems)
+    if processes > 1:
+        from .plant_procs import ProcessPlant
+        return ProcessPlant(scenario, paths, processes, wiring)
     return FmuPlant(scenario, paths, wiring)
 
 

@@ -38,6 +38,10 @@ def _parser():
                     help="override a scenario value, e.g. --set simulation.t_end=20 (repeatable)")
     ap.add_argument("--engine", choices=("fmu", "direct"), default="fmu",
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
+    ap.add_argument("--processes", type=_processes_arg, default="auto", metavar="P|auto",
+                    help="FMU engine: step the satellites' FMU instances in P processes (this one and P-1"
+                         " workers; results bit-identical to P = 1); auto (default): 2 from the swarm size"
+                         " at which 2 processes were measured faster (docs/processes.md), else 1")
     ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
     ap.add_argument("--check", action="store_true",
                     help="validate the scenario and list its links (and the satellites cut off, if the "
@@ -49,6 +53,29 @@ def _parser():
     ap.add_argument("--run-index", type=int, action="append", metavar="K",
                     help="sweeps: make only run K (repeatable); its row goes to summary-only.csv")
     return ap
+
+
+def _processes_arg(text):
+    import argparse
+    if text == "auto":
+        return text
+    try:
+        p = int(text)
+    except ValueError:
+        p = 0
+    if p < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number >= 1, or auto")
+    return p
+
+
+def _processes(args, scenario, engine):
+    """(P, None) the processes to step the plant in, or (None, why) for a --processes that this
+    run cannot honour (the direct engine, a sweep, the scenario's own FMUs, more than N)."""
+    from ..plant_procs import auto_processes, refusal
+    if args.processes == "auto":
+        return auto_processes(scenario, engine), None
+    why = refusal(scenario, engine, args.processes)
+    return (args.processes, None) if why is None else (None, why)
 
 
 from .check import print_check  # noqa: E402  (light: imports nothing at load)
@@ -183,10 +210,14 @@ def _main(argv) -> int:
         except ForeignFmuDir as e:
             print(f"swarm-run: {e}", file=sys.stderr)
             return EXIT_USAGE
+    processes, why = _processes(args, scenario, args.engine)
+    if why is not None:
+        print(f"swarm-run: {why}; nothing was run or written.", file=sys.stderr)
+        return EXIT_USAGE
     _STARTED.append(True)
     if scenario.sweep is not None:           # many runs: one MCAP each plus summary.csv
         return _held(_sweep_module).run_sweep(scenario, args)
-    return execute(scenario, out, engine=args.engine, fmu_dir=args.fmu_dir, quiet=args.quiet)
+    return execute(scenario, out, engine=args.engine, fmu_dir=args.fmu_dir, quiet=args.quiet, processes=processes)
 
 
 def _remake(args) -> int:
@@ -218,12 +249,18 @@ def _remake(args) -> int:
     if problem is not None:
         print(f"swarm-run: {problem}; nothing was run or written.", file=sys.stderr)
         return EXIT_USAGE
+    processes, why = _processes(args, scenario, engine)
+    if why is not None:
+        print(f"swarm-run: {why}; nothing was run or written.", file=sys.stderr)
+        return EXIT_USAGE
     _STARTED.append(True)
-    return execute(scenario, out, engine=engine, fmu_dir=args.fmu_dir, quiet=args.quiet, extra_meta=extra)
+    return execute(scenario, out, engine=engine, fmu_dir=args.fmu_dir, quiet=args.quiet, extra_meta=extra,
+                   processes=processes)
 
 
-def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=None) -> int:
-    """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code."""
+def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=None, processes=1) -> int:
+    """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code.
+    ``processes`` > 1: the FMU engine's plant over that many processes (runner/plant_procs.py)."""
     from pathlib import Path
     from swarm_fmu.mcaplog.writer import clean_stale_parts
     from swarm_fmu.wiring.check import FmuInterfaceError
@@ -249,8 +286,9 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
     progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
     try:
         with StopOnSignal() as stop:   # from here on a signal stops the run at a step boundary
+            plant = _plant(scenario, engine, fmu_dir, processes) if processes > 1 else None
             res = execute_run(scenario, out, engine, fmu_dir=fmu_dir, stop=stop, progress=progress,
-                              extra_meta=extra_meta)
+                              extra_meta=extra_meta, plant=plant)
     except FmuInterfaceError as e:     # the scenario's own FMUs do not fit: nothing written
         for p in e.problems:
             print(p, file=sys.stderr)
@@ -283,6 +321,18 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
     if not quiet:
         print_summary(res.summary.table(), res.summary.tolerances, res.wall_s, sim.t_end, out)
     return EXIT_OK
+
+
+def _plant(scenario, engine, fmu_dir, processes):
+    """The plant over ``processes`` processes, failing as execute's own set-up would."""
+    from swarm_fmu.wiring.check import FmuInterfaceError
+    from ..assemble import SetupError, make_plant
+    try:
+        return make_plant(scenario, engine, fmu_dir, processes=processes)
+    except FmuInterfaceError:
+        raise
+    except Exception as e:
+        raise SetupError(str(e)) from e
 
 
 if __name__ == "__main__":

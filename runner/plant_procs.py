@@ -1,0 +1,546 @@
+"""The FMU engine over several processes: the satellites' FMU instances split over P worker
+processes that step in lock-step with the master (``swarm-run --processes P``).
+
+Worker w holds an ordinary :class:`~.plant_fmu.FmuPlant` over a contiguous slice of the
+satellites (their dynamics and controller instances, plus its own instance of the reference
+FMU, which is deterministic: every worker computes the same floats). The network and the sinks
+stay in the master. Per step, per worker, one message each way and one more back:
+
+- ``actuate(rows)``: the master writes the slice's coordination rows into the worker's
+  shared-memory block and sends ``B``; the worker runs phase B (rows -> torque -> dynamics),
+  writes ``out`` and answers ``o``. Then, without waiting, it does what the master's loop
+  calls next (``advance(t_k, h)``, then phase A at t_k+1: x, ref, s into shared memory) and
+  answers ``s``; meanwhile the master's sinks log step k.
+- ``advance(t, h)`` collects the ``s`` answers (or the error of the worker's doStep);
+  ``sliding(t)`` reads x, ref and s from shared memory.
+
+So the results are bit-identical to one process: every instance gets the same inputs, in the
+same order, as float64; the master reads the satellites in scenario order. An error in a worker
+comes back as the same FmuError (instance, call, time, the FMU's log) at the same call of the
+master's loop as in one process; a worker that dies raises :class:`WorkerDied` (an FmuError:
+the run fails with exit 1 and keeps its MCAP). Workers ignore SIGINT (the master's Ctrl-C stops
+the run at a step boundary and closes them); a worker whose master is gone (its pipe reaches
+EOF, or its parent changes) frees its FMUs and exits.
+
+The transport: a multiprocessing Pipe per worker for the messages (EOF tells either side the
+other is gone) and a RawArray of float64 per worker for the data (an unlinked file in /dev/shm:
+nothing named is left behind, even by a killed master). Start method: spawn (never fork after
+FMUs were loaded).
+"""
+from __future__ import annotations
+
+import atexit
+import copyreg
+import dataclasses
+import io
+import os
+import pickle
+import signal
+import struct
+import threading
+import time
+import types
+
+from swarm_fmu.wiring import COORD, CTL_OUT, DYN_OUT, REF_OUT, SLIDING
+from swarm_fmu.wiring.check import FmuInterfaceError
+
+from .fmi import FmuError
+
+#: the smallest swarm at which 2 worker processes beat 1 process on the ring
+#: (benchmarks/bench_processes.py, 2 cores; docs/processes.md): ``--processes auto`` uses 2 from here
+BREAK_EVEN_N = 64
+
+_NR, _NX, _NS, _NO, _NC = len(REF_OUT), len(DYN_OUT), len(SLIDING), len(CTL_OUT), len(COORD)
+_STEP = struct.Struct("<dddB")       # t, h, t_next, advance?
+_TIME = struct.Struct("<d")
+
+
+class ProcessesRefused(FmuInterfaceError):
+    """--processes P > 1 with what it cannot split (a usage error, exit 2)."""
+
+
+class WorkerDied(FmuError):
+    """A worker process ended in the middle of the run (killed, crashed in an FMU, out of memory)."""
+
+    def __init__(self, worker: int, names: str, exitcode, time):
+        self.instance, self.function, self.status, self.time, self.log = f"worker {worker}", "", 4, time, []
+        how = ("it is gone" if exitcode is None else f"killed by signal {-exitcode}" if exitcode < 0
+               else f"exit code {exitcode}")
+        at = f" at t = {time:.6g} s" if time is not None else ""
+        RuntimeError.__init__(self, f"the worker process {worker} holding the FMU instances of {names} died{at}"
+                                    f" ({how})")
+
+
+def usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):       # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def auto_processes(scenario, engine: str = "fmu", cpus: int | None = None) -> int:
+    """``--processes auto``: 2 worker processes from BREAK_EVEN_N satellites up, on a machine
+    with 2 or more cores, for the FMU engine and the built-in FMUs; otherwise 1."""
+    cpus = usable_cpus() if cpus is None else cpus
+    if engine != "fmu" or scenario.uses_own_fmus or cpus < 2 or scenario.sweep is not None:
+        return 1
+    return 2 if len(scenario.satellites) >= BREAK_EVEN_N else 1
+
+
+def refusal(scenario, engine: str, processes: int) -> str | None:
+    """Why ``--processes processes`` (> 1) cannot run this scenario; None if it can."""
+    if processes <= 1:
+        return None
+    if engine != "fmu":
+        return (f"--processes {processes}: the direct engine runs in one process (it has no FMU instances"
+                " to split); use --engine fmu or --processes 1")
+    if scenario.sweep is not None:
+        return (f"--processes {processes}: a sweep's runs use one process each (spread the runs with"
+                " --workers instead)")
+    if scenario.uses_own_fmus:
+        return (f"--processes {processes} runs the built-in FMUs only; this scenario names its own FMUs"
+                " (fmus: / components:), which would be loaded once per worker process (a swarm-wide"
+                " component or the reference once per worker, with its side effects), so its results"
+                " could differ from one process: use --processes 1")
+    if processes > len(scenario.satellites):
+        return (f"--processes {processes}: more worker processes than satellites"
+                f" ({len(scenario.satellites)})")
+    return None
+
+
+#: the master's share of the per-step work besides its satellites (the network, the sinks, the
+#: messages), as a fraction of the plant's: measured with benchmarks/bench_processes.py
+SERIAL_SHARE = 0.1
+
+
+def default_share(processes: int) -> float:
+    """The master's share of the satellites: even, less what its serial work weighs."""
+    if processes <= 1:
+        return 1.0
+    return max(0.0, (1.0 - (processes - 1) * SERIAL_SHARE) / processes)
+
+
+def split(n: int, p: int, master_share: float | None = None) -> list[tuple[int, int]]:
+    """n satellites into p contiguous slices [a, b) in order: the first (the master's) holds
+    round(n * master_share) (default: an even share), the others split the rest evenly (sizes
+    differing by at most one); every worker's slice holds at least one."""
+    if p <= 1:
+        return [(0, n)]
+    share = 1.0 / p if master_share is None else master_share
+    m = min(max(0, round(n * share)), n - (p - 1))
+    q, r = divmod(n - m, p - 1)
+    out, a = [(0, m)], m
+    for w in range(p - 1):
+        b = a + q + (1 if w < r else 0)
+        out.append((a, b))
+        a = b
+    return out
+
+
+def _slice_wiring(wiring, names: set):
+    """The wiring of some satellites: their components, the swarm-wide ones (the reference, the
+    network) and the connections among those."""
+    keep = {c.name for c in wiring.components if c.satellite is None or c.satellite in names}
+    return dataclasses.replace(
+        wiring, components=tuple(c for c in wiring.components if c.name in keep),
+        connections=tuple(k for k in wiring.connections if k.start_element in keep and k.end_element in keep))
+
+
+def _proxy(d):
+    return types.MappingProxyType(d)
+
+
+def _dumps(obj) -> bytes:
+    """pickle, with the scenario's read-only mappings (MappingProxyType) as plain dicts."""
+    f = io.BytesIO()
+    p = pickle.Pickler(f, protocol=pickle.HIGHEST_PROTOCOL)
+    p.dispatch_table = copyreg.dispatch_table.copy()
+    p.dispatch_table[types.MappingProxyType] = lambda m: (_proxy, (dict(m),))
+    p.dump(obj)
+    return f.getvalue()
+
+
+def _layout(n: int) -> tuple[int, int, int, int, int]:
+    """Offsets in a worker's block: ref, x, s, out, the coordination rows; and its size."""
+    x = _NR
+    s = x + _NX * n
+    o = s + _NS * n
+    r = o + _NO * n
+    return x, s, o, r, r + _NC * n
+
+
+def _error_payload(stage: str, e: BaseException) -> bytes:
+    if isinstance(e, FmuError) and not isinstance(e, WorkerDied):
+        return pickle.dumps((stage, "fmu", (e.instance, e.function, e.status, e.time, list(e.log))))
+    try:
+        blob = pickle.dumps(e)
+        pickle.loads(blob)
+        return pickle.dumps((stage, "exc", blob))
+    except Exception:                  # noqa: BLE001 - an exception that does not pickle
+        return pickle.dumps((stage, "text", f"{type(e).__name__}: {e}"))
+
+
+class ProcessPlant:
+    """FmuPlant's interface with the satellites over ``processes`` processes: the first slice in
+    this one (an FmuPlant; ``master_share`` of the satellites, less than an even share because
+    this process also runs the network and the sinks), the others in worker processes (see the
+    module docstring). ``master_share`` 0: every satellite in a worker."""
+
+    engine = "fmu"
+    extra_topics = ()
+
+    def __init__(self, scenario, fmu_paths: dict, processes: int, wiring=None, master_share: float | None = None,
+                 start_timeout: float = 600.0):
+        import multiprocessing as mp
+        from swarm_fmu.wiring import swarm_wiring
+        from .plant_fmu import FmuPlant
+        if scenario.uses_own_fmus:
+            raise ProcessesRefused([refusal(scenario, "fmu", max(processes, 2))])
+        sats = list(scenario.satellites)
+        processes = max(1, min(int(processes), len(sats)))
+        share = default_share(processes) if master_share is None else master_share
+        sim = scenario.simulation
+        self._h, self._n = sim.h, sim.n_steps
+        wiring = wiring or swarm_wiring(scenario)
+        ctx = mp.get_context("spawn")
+        (_, m), *self._slices = split(len(sats), processes, share)
+        self.slices = [(0, m)] + self._slices   #: [a, b) of the satellites in each process (this one first)
+        self.processes = len(self._slices) + (m > 0)
+        self._m = m
+        self._names = [f"{sats[a].name}..{sats[b - 1].name}" if b - a > 1 else sats[a].name for a, b in self._slices]
+        self._local = None
+        self._conns, self._procs, self._arrs, self._lay = [], [], [], []
+        self._closed, self._broken = False, None
+        self._ahead = None            # the t at which the workers run (or ran) phase A ahead of sliding(t)
+        self._expect = None           # the (t, h) of the advance they do ahead
+        self._t = None
+        self.x = self.ref = self.out = None
+        atexit.register(self.close)
+        main = threading.current_thread() is threading.main_thread()
+
+        def part(a, b):
+            return (dataclasses.replace(scenario, satellites=tuple(sats[a:b])),
+                    _slice_wiring(wiring, {s.name for s in sats[a:b]}))
+        try:
+            # SIGINT blocked while starting: the workers inherit the mask and ignore SIGINT from their
+            # first instruction (a Ctrl-C reaches the whole process group; the master handles it)
+            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if main else None
+            try:
+                for w, (a, b) in enumerate(self._slices):
+                    lay = _layout(b - a)
+                    arr = ctx.RawArray("d", lay[-1])
+                    sc, wi = part(a, b)
+                    mine, theirs = ctx.Pipe()
+                    p = ctx.Process(target=_worker, args=(w, theirs, arr, _dumps((sc, dict(fmu_paths), wi)),
+                                                          os.getpid()), name=f"swarm-fmu-plant-{w + 1}", daemon=True)
+                    p.start()
+                    theirs.close()
+                    self._conns.append(mine)
+                    self._procs.append(p)
+                    self._arrs.append(arr)
+                    self._lay.append(lay)
+            finally:
+                if old is not None:
+                    signal.pthread_sigmask(signal.SIG_SETMASK, old)
+            if m:                     # meanwhile, this process's own slice
+                self._local = FmuPlant(*part(0, m)[:1], fmu_paths, part(0, m)[1])
+            ready = [self._recv(w, b"r", "setup", timeout=start_timeout) for w in range(len(self._slices))]
+            self._t = 0.0
+        except BaseException:
+            self.close()
+            raise
+        self.sources = self._local.sources if self._local is not None else pickle.loads(ready[0])
+
+    # ---- messages ---------------------------------------------------------------------------------
+    def _recv(self, w: int, want: bytes, stage: str, timeout: float | None = None) -> bytes:
+        """Worker w's next answer, which must be ``want``; its error raised as in one process."""
+        conn = self._conns[w]
+        try:
+            if timeout is not None and not conn.poll(timeout):
+                raise RuntimeError(f"worker process {w + 1} ({self._names[w]}) did not start within {timeout:g} s")
+            msg = conn.recv_bytes()
+        except (EOFError, OSError):
+            raise self._died(w) from None
+        kind, body = msg[:1], msg[1:]
+        if kind == want:
+            return body
+        if kind == b"e":
+            raise self._error(w, body)
+        raise RuntimeError(f"worker process {w + 1}: answer {kind!r} where {want!r} was due ({stage})")
+
+    def _died(self, w):
+        self._procs[w].join(5)
+        return WorkerDied(w + 1, self._names[w], self._procs[w].exitcode, self._t)
+
+    def _error(self, w, body):
+        """The exception a worker reported, tagged with the stage (``_stage``) it happened in."""
+        stage, kind, data = pickle.loads(body)
+        if kind == "fmu":
+            e = FmuError(*data)
+        elif kind == "exc":
+            e = pickle.loads(data)
+            if stage != "setup":
+                e = RuntimeError(f"worker process {w + 1} ({self._names[w]}), {stage}: {e!r}")
+        else:
+            e = RuntimeError(f"worker process {w + 1} ({self._names[w]}), {stage}: {data}")
+        e._stage = stage
+        return e
+
+    def _fail(self, e):
+        self._broken = e
+        return e
+
+    def _check(self):
+        if self._broken is not None:
+            raise RuntimeError(f"the plant failed earlier: {self._broken}")
+        if self._closed:
+            raise RuntimeError("the plant is closed")
+
+    def _send_all(self, msg: bytes):
+        for w, conn in enumerate(self._conns):
+            try:
+                conn.send_bytes(msg)
+            except OSError:
+                raise self._fail(self._died(w)) from None
+
+    def _gather(self, want: bytes, stage: str):
+        """Every worker's answer; the first error in worker (= satellite) order is raised."""
+        first = None
+        for w in range(len(self._conns)):
+            try:
+                self._recv(w, want, stage)
+            except WorkerDied as e:
+                raise self._fail(e)
+            except Exception as e:        # noqa: BLE001
+                first = first or e
+        if first is not None:
+            raise self._fail(first)
+
+    def _collect(self, local_error):
+        """The workers' answers for phase A (after their advance, when they ran ahead), raised in
+        the order the one-process plant meets them: an advance error of any (the advance came
+        first), then this process's phase-A error (its satellites come first), then a worker's."""
+        first_adv, first_a = None, None
+        for w in range(len(self._conns)):
+            try:
+                self._recv(w, b"s", "sliding")
+            except WorkerDied as e:
+                raise self._fail(e)
+            except Exception as e:        # noqa: BLE001 - the worker's
+                if getattr(e, "_stage", None) == "advance":
+                    first_adv = first_adv or e
+                else:
+                    first_a = first_a or e
+        for e in (first_adv, local_error, first_a):
+            if e is not None:
+                raise self._fail(e)
+
+    def _local_call(self, fn, *args):
+        try:
+            return fn(*args)
+        except BaseException as e:
+            self._fail(e)
+            raise
+
+    # ---- the three calls ---------------------------------------------------------------------------
+    def sliding(self, t):
+        self._check()
+        if self._expect is not None:
+            raise RuntimeError(f"ProcessPlant: sliding({t!r}) before the advance{self._expect!r} the workers made")
+        if self._ahead is None:
+            self._send_all(b"A" + _TIME.pack(t))
+        elif self._ahead != t:
+            raise RuntimeError(f"ProcessPlant: sliding({t!r}) after the workers ran ahead to {self._ahead!r}")
+        self._ahead = None
+        local, s, local_error = self._local, [], None
+        if local is not None:         # meanwhile the workers finish their step and their phase A
+            try:
+                s = list(local.sliding(t))
+            except Exception as e:    # noqa: BLE001 - raised in order by _collect
+                local_error = e
+        self._collect(local_error)
+        self._t = t
+        x = list(local.x) if local is not None else []
+        for arr, (xo, so, oo, _, _), (a, b) in zip(self._arrs, self._lay, self._slices):
+            n = b - a
+            fx, fs = arr[xo:so], arr[so:oo]
+            x += [fx[i:i + _NX] for i in range(0, _NX * n, _NX)]
+            s += [fs[i:i + _NS] for i in range(0, _NS * n, _NS)]
+        self.ref = list(local.ref) if local is not None else self._arrs[0][:_NR]
+        self.x = x
+        return s
+
+    def actuate(self, coordination):
+        self._check()
+        t, h = self._t, self._h
+        k = round(t / h)
+        ahead = k * h == t and k < self._n
+        t_next = (k + 1) * h if ahead else 0.0
+        msg = b"B" + _STEP.pack(t, h, t_next, ahead)
+        for w, (arr, (_, _, _, ro, end), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
+            arr[ro:end] = [v for row in coordination[a:b] for v in row]
+            try:
+                self._conns[w].send_bytes(msg)
+            except OSError:
+                raise self._fail(self._died(w)) from None
+        local = self._local
+        if local is not None:
+            self._local_call(local.actuate, coordination[:self._m])
+        self._gather(b"o", "actuate")
+        out = list(local.out) if local is not None else []
+        for arr, (_, _, oo, ro, _), (a, b) in zip(self._arrs, self._lay, self._slices):
+            fo = arr[oo:ro]
+            out += [fo[i:i + _NO] for i in range(0, _NO * (b - a), _NO)]
+        self.out = out
+        if ahead:                     # the workers go on with advance(t, h) and phase A at t_next
+            self._ahead, self._expect = t_next, (t, h)
+
+    def extras(self) -> list[float]:
+        return []
+
+    def advance(self, t, h):
+        self._check()
+        if self._expect is None:          # not the master's loop order: step explicitly
+            self._send_all(b"V" + _STEP.pack(t, h, 0.0, 0))
+            if self._local is not None:
+                self._local_call(self._local.advance, t, h)
+            self._gather(b"v", "advance")
+            return
+        if self._expect != (t, h):
+            raise RuntimeError(f"ProcessPlant: advance{(t, h)!r} where the workers stepped {self._expect!r}")
+        self._expect = None
+        if self._local is not None:   # the workers' answers (their advance's error) come with sliding
+            self._local_call(self._local.advance, t, h)
+
+    def logs(self) -> dict:
+        """Every instance's FMU log messages (the reference's from this process, or worker 1)."""
+        out = dict(self._local.logs()) if self._local is not None else {}
+        if self._closed or self._broken is not None or self._expect is not None:
+            return out
+        self._send_all(b"L")
+        for w in range(len(self._conns)):
+            for name, lines in pickle.loads(self._recv(w, b"l", "logs")).items():
+                out.setdefault(name, lines)
+        return out
+
+    def close(self):
+        """Stop the workers (they free their FMUs) and wait for them; kill the ones that hang."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            for conn in self._conns:
+                try:
+                    conn.send_bytes(b"Q")
+                except OSError:
+                    pass
+            if self._local is not None:
+                self._local.close()
+            deadline = time.monotonic() + 10.0
+            for p in self._procs:
+                p.join(max(0.0, deadline - time.monotonic()))
+        finally:
+            for p in self._procs:
+                if p.is_alive():
+                    p.terminate()
+                    p.join(2)
+                if p.is_alive():
+                    p.kill()
+                    p.join()
+            for conn in self._conns:
+                conn.close()
+            for p in self._procs:
+                try:
+                    p.close()
+                except ValueError:
+                    pass
+            atexit.unregister(self.close)
+
+
+# ---- the worker ----------------------------------------------------------------------------------
+def _watch(parent: int):
+    """In a worker: if the master is gone (its parent changed) and the main loop has not ended
+    within 2 s (an FMU that hangs), leave."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            time.sleep(2.0)
+            os._exit(3)
+
+
+def _worker(index: int, conn, arr, payload: bytes, parent: int):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if os.getppid() != parent:
+        return
+    threading.Thread(target=_watch, args=(parent,), daemon=True, name="watch-master").start()
+    from .plant_fmu import FmuPlant
+    try:
+        scenario, paths, wiring = pickle.loads(payload)
+        plant = FmuPlant(scenario, paths, wiring)
+    except BaseException as e:        # noqa: BLE001 - reported to the master
+        conn.send_bytes(b"e" + _error_payload("setup", e))
+        return
+    n = len(scenario.satellites)
+    xo, so, oo, ro, end = _layout(n)
+    def phase_a(t):
+        s = plant.sliding(t)
+        arr[:_NR] = plant.ref
+        arr[xo:so] = [v for row in plant.x for v in row]
+        arr[so:oo] = [v for row in s for v in row]
+
+    send = conn.send_bytes
+    try:
+        send(b"r" + pickle.dumps(plant.sources))
+        while True:
+            try:
+                msg = conn.recv_bytes()
+            except (EOFError, OSError):
+                break                 # the master is gone
+            kind = msg[:1]
+            if kind == b"B":
+                t, h, t_next, ahead = _STEP.unpack(msg[1:])
+                fr = arr[ro:end]
+                try:
+                    plant.actuate([fr[i:i + _NC] for i in range(0, _NC * n, _NC)])
+                    arr[oo:ro] = [v for row in plant.out for v in row]
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + _error_payload("actuate", e))
+                    continue
+                send(b"o")
+                if not ahead:
+                    continue
+                try:
+                    plant.advance(t, h)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + _error_payload("advance", e))
+                    continue
+                try:
+                    phase_a(t_next)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + _error_payload("sliding", e))
+                    continue
+                send(b"s")
+            elif kind == b"A":
+                try:
+                    phase_a(_TIME.unpack(msg[1:])[0])
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + _error_payload("sliding", e))
+                    continue
+                send(b"s")
+            elif kind == b"V":
+                t, h, _, _ = _STEP.unpack(msg[1:])
+                try:
+                    plant.advance(t, h)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + _error_payload("advance", e))
+                    continue
+                send(b"v")
+            elif kind == b"L":
+                send(b"l" + pickle.dumps(plant.logs()))
+            else:                     # b"Q"
+                break
+    except (BrokenPipeError, ConnectionResetError):
+        pass                          # the master is gone
+    finally:
+        plant.close()
