@@ -3,8 +3,11 @@
 The floor: an empty pythonfmu FMU (plain `pythonfmu build` of a slave with 6 real inputs and
 6 real outputs whose doStep does nothing), driven through the same runner/fmi.py readers,
 writers and stepper as the FMU engine: µs per fmi2GetReal (6 values), fmi2SetReal (6 values)
-and fmi2DoStep. The engine: every get/set/doStep of FmuPlant on scenarios/paper.yaml counted
-for one step, and its per-step cost over the direct engine's, in µs per call.
+and fmi2DoStep. Ours: the same calls on our FMUs, served by the native loader's fast path
+(fmus/loader/swarm_fmu_loader.c) and, for comparison, the same calls on the same FMU where the
+loader forwards them to pythonfmu (getReal after fmi2Terminate, setReal in Initialization Mode).
+The engine: every get/set/doStep of FmuPlant on scenarios/paper.yaml counted for one step, and
+its per-step cost over the direct engine's, in µs per call.
 
 Run: .venv/bin/python benchmarks/bench_fmi_floor.py [--repeats 5]
 """
@@ -74,6 +77,48 @@ def floor(repeats=5, n=20000):
     return res
 
 
+def _timed(fn, repeats, n):
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        samples.append((time.perf_counter() - t0) / n * 1e6)
+    return statistics.median(samples)
+
+
+def ours(repeats=5, n=20000):
+    """µs per call on our FMUs: getReal of 6 reference outputs, setReal of 6 controller inputs and
+    the controller's doStep (fresh outputs), through the fast path and through pythonfmu."""
+    from fmpy import extract
+    from swarm_fmu_fmus.build import ensure_built
+    from swarm_fmu_runner.fmi import Fmu, Instance
+    paths = ensure_built()
+    res = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        fmus = {k: Fmu(extract(str(paths[k]), str(Path(tmp) / k))) for k in ("AttitudeReference", "AttitudeController")}
+        ref = Instance(fmus["AttitudeReference"], "ref")
+        ref.setup(0.0)
+        ref.exit_initialization()
+        read = ref.real_reader([f"{v}[{k}]" for v in ("sigma_RN", "omega_RN_R") for k in (1, 2, 3)])
+        res["get"] = _timed(read, repeats, n)
+        ref._slave.terminate()                      # Terminated: the loader forwards every get
+        res["get_pythonfmu"] = _timed(read, repeats, n)
+        ref._slave.freeInstance()
+        ctl = Instance(fmus["AttitudeController"], "ctl")
+        ctl.setup(0.0)
+        names = ["coord_K", "coord_S[1]", "coord_S[2]", "coord_S[3]", "coord_Phi", "sigma_BN[1]"]
+        write, vals = ctl.real_writer(names), [18.0, 0.01, -0.02, 0.03, 0.004, 0.1]
+        res["set_pythonfmu"] = _timed(lambda: write(vals), repeats, n)     # Initialization Mode
+        ctl.exit_initialization()
+        res["set"] = _timed(lambda: write(vals), repeats, n)
+        ctl.real_reader(["torque_B[1]"])()          # fresh outputs: doStep has nothing to do
+        step = ctl.stepper()
+        res["doStep"] = _timed(lambda: step(0.0, 0.01), repeats, n)
+        ctl.terminate_and_free()
+    return res
+
+
 def calls_per_step(scenario_path=PAPER):
     """(calls per step by kind, satellites) of the FMU engine on one step of the scenario."""
     from swarm_fmu.scenario.loader import load_scenario
@@ -137,6 +182,7 @@ def floor_subprocess(repeats):
 
 def measure(repeats=5):
     fl = floor_subprocess(repeats)
+    own = ours(repeats)
     counts, n_sats = calls_per_step()
     fmu, direct = [], []
     for _ in range(repeats):                                  # interleaved A/B
@@ -145,7 +191,7 @@ def measure(repeats=5):
     fmu, direct = statistics.median(fmu), statistics.median(direct)
     calls = sum(counts.values())
     floor_step = sum(counts[k] * fl[k] for k in counts)
-    return {"floor": fl, "counts": counts, "n_sats": n_sats, "calls": calls, "fmu_us": fmu,
+    return {"floor": fl, "ours": own, "counts": counts, "n_sats": n_sats, "calls": calls, "fmu_us": fmu,
             "direct_us": direct, "floor_step_us": floor_step,
             "per_call_us": (fmu - direct) / calls}
 
@@ -154,6 +200,10 @@ def report(m):
     fl, c, n = m["floor"], m["counts"], m["n_sats"]
     print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['get']:.2f} µs, set {fl['set']:.2f} µs, "
           f"doStep {fl['doStep']:.2f} µs")
+    o = m["ours"]
+    print(f"our FMUs, loader fast path: get {o['get']:.2f} µs (through pythonfmu {o['get_pythonfmu']:.2f}), "
+          f"set {o['set']:.2f} µs (through pythonfmu {o['set_pythonfmu']:.2f}), controller doStep "
+          f"{o['doStep']:.2f} µs")
     print(f"FMU engine, paper.yaml: {m['calls']} FMI calls per step = {m['calls'] / n:.2f} per satellite-step "
           f"(get {c['get']}, set {c['set']}, doStep {c['doStep']})")
     print(f"  master loop (no sinks): FMU {m['fmu_us']:.0f} µs/step, direct {m['direct_us']:.0f} µs/step; "

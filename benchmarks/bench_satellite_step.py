@@ -3,8 +3,10 @@
 One step = read the plant, set the controller's state inputs, read s, set the coordination
 inputs, read the torque (and the logged outputs), set the plant's torque, doStep both FMUs.
 The baseline is the same arithmetic calling the core directly, measured in the same run.
-Prints the median of several repetitions.   Run: .venv/bin/python benchmarks/bench_satellite_step.py
+Prints the median of several repetitions, and how many of the FMI calls per step the native
+loader served without entering Python (its fast path, fmus/loader/swarm_fmu_loader.c).   Run: .venv/bin/python benchmarks/bench_satellite_step.py
 """
+import ctypes
 import math
 import statistics
 import sys
@@ -70,6 +72,22 @@ def direct_loop():
     return loop
 
 
+def fast_share(insts):
+    """(calls served by the loader's fast path, all get/set/doStep calls) of the instances so far."""
+    fast = total = 0
+    for inst in insts:
+        try:
+            stats = inst._slave.dll.swarm_fmu_loader_stats
+        except AttributeError:                    # built without the loader
+            return None
+        stats.argtypes, stats.restype = (ctypes.c_void_p, ctypes.POINTER(ctypes.c_ulonglong)), ctypes.c_int
+        counts = (ctypes.c_ulonglong * 6)()
+        stats(inst._slave.component, counts)
+        fast += sum(counts[:3])
+        total += sum(counts)
+    return fast, total
+
+
 def timed(loop):
     samples = []
     for _ in range(REPEATS):
@@ -87,11 +105,15 @@ def main():
         dl = direct_loop()
         fl(200), dl(200)                          # warm up
         fmu_us, direct_us = timed(fl), timed(dl)
+        share = fast_share(insts)
         for inst in insts:
             inst.terminate_and_free()
     print(f"satellite step, median of {REPEATS} x {N} steps")
     print(f"  direct core      {direct_us:7.1f} us/step   (baseline)")
     print(f"  FMUs via fmpy    {fmu_us:7.1f} us/step   ratio {fmu_us / direct_us:.2f}x   (target <= 60 us, <= 1.3x)")
+    if share is not None:
+        steps = 200 + REPEATS * N
+        print(f"  FMI calls per step served by the loader's fast path: {share[0] / steps:.0f} of {share[1] / steps:.0f}")
     return {"direct_us": direct_us, "fmu_us": fmu_us}
 
 
