@@ -1,11 +1,11 @@
 """MCAP logging of swarm-fmu runs: McapRecorder (writer) and read_mcap & co. (reader).
 
-``McapRecorder`` needs only mcap; the readers need pandas and load it on first use.
+``McapRecorder`` needs only mcap and orjson; the readers need pandas and load it on first use.
 Format: docs/mcap-format.md.
 """
-from .writer import McapRecorder
+from .writer import LinkColumns, McapRecorder
 
-__all__ = ["McapRecorder", "read_mcap", "read_metadata", "read_attachment"]
+__all__ = ["McapRecorder", "LinkColumns", "read_mcap", "read_metadata", "read_attachment"]
 
 
 def __getattr__(name):

@@ -1,8 +1,9 @@
 """McapRecorder: the swarm-fmu MCAP sink (format: docs/mcap-format.md).
 
-Speed: each step is rendered with one pre-built %-template covering all of the step's
-messages (one line each), so the per-message cost is float formatting (repr, exact) plus
-``mcap.writer.Writer.add_message``. benchmarks/bench_mcap.py measures it.
+Speed: a step's values are turned into JSON text by one orjson.dumps of them all (exact:
+the shortest text that reads back as the same float), and rendered with one pre-built
+%-template covering all of the step's messages (one line each); the messages go into the open
+chunk as a list of pieces, joined and compressed once when the chunk ends (chunk.py). benchmarks/bench_mcap.py measures it against the alternatives.
 
 Atomic output: messages go to a hidden ``.<name>.<random>.part`` file next to ``path``; close()
 finishes the MCAP and renames it onto ``path`` (status "ok") or onto ``<stem>.failed.mcap`` /
@@ -12,31 +13,37 @@ folder made read-only or immutable) and the .part files killed runs leave: recov
 import json
 import operator
 import os
+from itertools import chain
 from pathlib import Path
+from typing import NamedTuple
 
+from orjson import dumps as _dumps
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
 from .. import __version__
-from . import recovery
+from . import chunk, recovery
 from . import schemas as S
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
 from .tf import layout, mrp_to_quat_xyzw
 
 STATUSES = ("ok", "failed", "interrupted")
+_STATE_FLOATS = 22         #: a /sat/<name>/state message's floats
+
+
+class LinkColumns(NamedTuple):
+    """write_step's links as columns over the recorder's links (sequences or numpy arrays)."""
+    delay_s: object
+    weight: object
+    active: object
+    clamped: object
+    lost: object
+    held: object
+
+
 METADATA_NAME = "swarm_fmu"
 STATUS_METADATA_NAME = "swarm_fmu_status"
 
 _NS = 1_000_000_000
-
-
-class _Null:
-    """Formats as JSON null under %r: stands in for a non-finite float."""
-
-    def __repr__(self):
-        return "null"
-
-
-_NULL = _Null()
 
 
 def _vec3(name: str) -> dict:
@@ -54,17 +61,17 @@ def _jstr(text: str) -> str:
 
 
 def _state_template() -> str:
-    vec = "[%r,%r,%r]"
+    vec = "[%s,%s,%s]"
     return ('{"sigma_BN":' + vec + ',"omega_BN_B":' + vec + ',"sigma_BR":' + vec
-            + ',"omega_BR_B":' + vec + ',"theta_err_deg":%r,"torque_cmd_B":' + vec
+            + ',"omega_BR_B":' + vec + ',"theta_err_deg":%s,"torque_cmd_B":' + vec
             + ',"torque_B":' + vec + ',"s":' + vec + '}')
 
 
 def _tf_template(child: str, xyz) -> str:
     x, y, z = (repr(float(v)) for v in xyz)
-    return ('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world","child_frame_id":'
+    return ('{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":"world","child_frame_id":'
             + _jstr(child) + ',"translation":{"x":' + x + ',"y":' + y + ',"z":' + z
-            + '},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}')
+            + '},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}')
 
 
 def _check_names(satellites, links):
@@ -120,10 +127,13 @@ class McapRecorder:
     :param tf_spacing_m: distance in metres between satellite frames on /tf (reference at the
         origin, satellite k at ``((k+1) spacing, 0, 0)``).
     :param chunk_size: uncompressed bytes per zstd chunk.
+    :param zstd_level: the chunks' zstd compression level (1: as small as 3 on these messages,
+        in half the time; benchmarks/bench_mcap.py).
     """
 
     def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
-                 tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20, components=(), pairs=None):
+                 tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20, components=(), pairs=None,
+                 zstd_level: int = 1):
         sats, lks = _check_names(satellites, links)
         #: extra components' outputs: ((topic, ((field, size), ...)), ...), written by write_step(extras=)
         self._components = tuple((str(t), tuple((str(b), int(n)) for b, n in fields)) for t, fields in components)
@@ -153,6 +163,7 @@ class McapRecorder:
         #: (part's offset, steps, last t, Writer state) after the last complete chunk
         self._good = None
         self._chunk_size = int(chunk_size)
+        self._zstd_level = int(zstd_level)
         self._pending = 0        #: bytes added since the last chunk (approximately, as mcap counts)
 
         try:
@@ -184,7 +195,8 @@ class McapRecorder:
                 raise McapWriteError(e, self._path, self._part, "writing") from None
             raise
         self._mark()
-        self._add = w.add_message
+        self._chunk = chunk.OpenChunk(w, self._cids, self._zstd_level)
+        self._append, self._finish_chunk = self._chunk.append, self._chunk.finish
 
     def _register(self):
         w = self._writer
@@ -200,12 +212,12 @@ class McapRecorder:
             cids.append(w.register_channel(f"/sat/{name}/state", msg, sid_state))
             parts.append(_state_template())
         cids.append(w.register_channel("/reference", msg, sid_ref))
-        parts.append('{"sigma_RN":[%r,%r,%r],"omega_RN_R":[%r,%r,%r]}')
+        parts.append('{"sigma_RN":[%s,%s,%s],"omega_RN_R":[%s,%s,%s]}')
         cids.append(w.register_channel("/pairs", msg, sid_pairs))
-        parts.append('{"theta_ij_deg":{' + ",".join(_jstr(p) + ":%r" for p in self._pair_names) + "}}")
+        parts.append('{"theta_ij_deg":{' + ",".join(_jstr(p) + ":%s" for p in self._pair_names) + "}}")
         for a, b in self._links:
             cids.append(w.register_channel(f"/link/{a}/{b}", msg, sid_link))
-            parts.append('{"delay_s":%r,"weight":%r,"active":%s,"clamped":%s,"lost":%s,"held":%s}')
+            parts.append('{"delay_s":%s,"weight":%s,"active":%s,"clamped":%s,"lost":%s,"held":%s}')
         tf_cid = w.register_channel("/tf", msg, sid_tf)
         xyz = layout(self._n, self._spacing)
         for name, pos in zip(self._satellites, xyz):
@@ -218,10 +230,10 @@ class McapRecorder:
             sid = w.register_schema(f"swarm_fmu.Component{topic.replace('/', '.')}", enc,
                                     S.encode({"title": topic, "type": "object", "properties": props}))
             cids.append(w.register_channel(topic, msg, sid))
-            parts.append("{" + ",".join(_jstr(b) + ":" + ("[" + ",".join(["%r"] * n) + "]" if n > 1 else "%r")
+            parts.append("{" + ",".join(_jstr(b) + ":" + ("[" + ",".join(["%s"] * n) + "]" if n > 1 else "%s")
                                         for b, n in fields) + "}")
-        # One template for the whole step; JSON text never holds a raw newline.
-        self._template = "\n".join(parts)
+        # One template for the whole step, every value a %s; JSON text never holds a raw newline.
+        self._template = "\n".join(parts).encode()
         self._overhead = 30 * len(cids)       # a Message record's header (mcap's ChunkBuilder.count)
         self._sigma_offsets = tuple(range(0, 22 * self._n + 1, 22))  # 22 floats per state
         self._cids = tuple(cids)
@@ -266,23 +278,52 @@ class McapRecorder:
         :param t_ns: simulation time, integer nanoseconds, >= 0, non-decreasing.
         :param states: per satellite (in order): (sigma_BN, omega_BN_B [rad/s], sigma_BR,
             omega_BR_B [rad/s], theta_err_deg [deg], torque_cmd_B [N m], torque_B [N m], s),
-            each vector 3 floats.
+            each vector 3 floats; or those 22 floats flat, in that order.
         :param reference: (sigma_RN, omega_RN_R [rad/s]).
         :param pairs: theta_ij_deg [deg] per pair, aligned with ``pair_names``.
         :param links: per link (aligned with ``links``): (delay_s [s], weight, active, clamped)
             or (delay_s, weight, active, clamped, lost, held); lost and held default to false.
+            Or :class:`LinkColumns`: the six as columns (sequences or numpy arrays) over the links.
         """
         if self._closed:
             raise RuntimeError("McapRecorder is closed")
         t = operator.index(t_ns)
         if t < 0 or (self._last_t is not None and t < self._last_t):
             raise ValueError(f"t_ns={t}: must be >= 0 and non-decreasing (last {self._last_t})")
-        if len(states) != self._n or len(pairs) != len(self._pair_names) or len(links) != len(self._links):
+        values = self._values(t, states, reference, pairs, links, extras)
+        # every value as JSON text at once (orjson: the shortest text that reads back as the same
+        # float, nan and inf as null), one per %s of the step's template
+        data = self._template % tuple(_dumps(values)[1:-1].split(b","))
+
+        if self._error is not None:
+            raise self._error
+        self._append(t, data.split(b"\n"), self._steps & 0xFFFFFFFF)
+        self._steps += 1
+        self._last_t = t
+        self._pending += len(data) + self._overhead
+        if self._pending > self._chunk_size:
+            try:
+                self._finish_chunk()             # one chunk, ending with this step
+            except OSError as e:
+                self._error = McapWriteError(e, self._path, self._part, "writing", t)
+                raise self._error from None
+            self._mark()
+
+    def _values(self, t, states, reference, pairs, links, extras) -> list:
+        """write_step's arguments checked, as the list of the step template's values in order:
+        floats, the links' booleans, the /tf stamps' ints (raises ValueError, writes nothing)."""
+        columns = type(links) is LinkColumns
+        n_links = len(links[0]) if columns else len(links)
+        if len(states) != self._n or len(pairs) != len(self._pair_names) or n_links != len(self._links):
             raise ValueError(f"write_step: expected {self._n} states, {len(self._pair_names)} pairs, "
-                             f"{len(self._links)} links; got {len(states)}, {len(pairs)}, {len(links)}")
+                             f"{len(self._links)} links; got {len(states)}, {len(pairs)}, {n_links}")
         f = []
         ext = f.extend
-        for sig, om, sbr, obr, th, tc, tq, s in states:
+        for st in states:
+            if len(st) == _STATE_FLOATS:       # flat, in the message's order
+                ext(st)
+                continue
+            sig, om, sbr, obr, th, tc, tq, s = st
             if not (len(sig) == len(om) == len(sbr) == len(obr) == len(tc) == len(tq) == len(s) == 3):
                 raise ValueError("write_step: every state vector must have 3 components")
             ext(sig)
@@ -299,46 +340,33 @@ class McapRecorder:
         ext(s_rn)
         ext(w_rn)
         ext(pairs)
-        f = list(map(float, f))  # ints, numpy scalars -> float: exact, repr-able
+        f = list(map(float, f))  # ints, numpy scalars -> float: exact
+        ext = f.extend
 
-        lk = []
-        for link in links:
-            d, w, active, clamped, *faults = link
-            lost, held = faults if faults else (False, False)
-            lk += (float(d), float(w), "true" if active else "false", "true" if clamped else "false",
-                   "true" if lost else "false", "true" if held else "false")
+        if columns:
+            d, w, active, clamped, lost, held = cols = [c.tolist() if hasattr(c, "tolist") else list(c)
+                                                        for c in links]
+            if not len(w) == len(active) == len(clamped) == len(lost) == len(held) == n_links:
+                raise ValueError("write_step: link columns of different lengths")
+            ext(chain.from_iterable(zip(map(float, d), map(float, w), map(bool, active), map(bool, clamped),
+                                        map(bool, lost), map(bool, held))))
+        else:
+            for link in links:
+                d, w, active, clamped, *faults = link
+                lost, held = faults if faults else (False, False)
+                ext((float(d), float(w), True if active else False, True if clamped else False,
+                     True if lost else False, True if held else False))
 
         sec, nsec = divmod(t, _NS)
-        tfa = []
         for b in self._sigma_offsets:  # sigma_BN of each satellite in f, then sigma_RN
-            tfa.append(sec)
-            tfa.append(nsec)
-            tfa += mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2])
+            ext((sec, nsec))
+            ext(mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2]))
 
-        ex = list(map(float, extras))
-        if len(ex) != self._n_extra:
-            raise ValueError(f"write_step: expected {self._n_extra} component values, got {len(ex)}")
-        args = f + lk + tfa + ex
-        total = sum(f) + sum(tfa) + sum(lk[0::6]) + sum(lk[1::6]) + sum(ex)
-        if total - total != 0.0:  # some value is nan/inf (or the sum overflowed): nulls
-            args = [_NULL if type(x) is float and x - x != 0.0 else x for x in args]
-        data = (self._template % tuple(args)).encode()
-
-        if self._error is not None:
-            raise self._error
-        add, seq = self._add, self._steps & 0xFFFFFFFF
-        for cid, msg in zip(self._cids, data.split(b"\n")):
-            add(cid, t, msg, t, seq)
-        self._steps += 1
-        self._last_t = t
-        self._pending += len(data) + self._overhead
-        if self._pending > self._chunk_size:
-            try:
-                self._writer.flush()             # one chunk, ending with this step
-            except OSError as e:
-                self._error = McapWriteError(e, self._path, self._part, "writing", t)
-                raise self._error from None
-            self._mark()
+        n = len(f)
+        ext(map(float, extras))
+        if len(f) - n != self._n_extra:
+            raise ValueError(f"write_step: expected {self._n_extra} component values, got {len(f) - n}")
+        return f
 
     def _mark(self):
         """Note the state after a complete chunk (the point a write error cuts back to)."""
@@ -364,6 +392,7 @@ class McapRecorder:
         if self._error is None:
             info = self._status_info(status, message, self._steps, self._last_t)
             try:
+                self._finish_chunk()
                 self._writer.add_metadata(STATUS_METADATA_NAME, info)
                 self._writer.finish()
                 os.fsync(self._file.fileno())

@@ -1,0 +1,166 @@
+"""The open chunk of mcap's Writer, filled a step at a time and ended with the zstd level chosen.
+
+``Writer.add_message`` builds a Message record object and writes its six fields one call at a
+time into a growing buffer (about 4 µs a message, and the buffer is copied as it grows); a
+logged step of the paper's swarm is 23 messages with one log time. :class:`OpenChunk` keeps a
+step's Message records as the list of their pieces (headers packed by map, no Python loop per
+message), joins the chunk's pieces once when it ends, compresses them with zstd at the level
+chosen (``Writer`` always uses zstandard's default, 3; level 1 takes half the time and, on these
+JSON messages, compresses as well: benchmarks/bench_mcap.py) and writes the chunk, its message
+indexes (each built from the steps' offsets and written with one pack) and its chunk index as
+``Writer.flush`` would. The bytes, indexes and statistics are those of ``add_message`` and
+``flush`` (tests/lib/mcaplog/test_mcap_chunk.py checks the files byte for byte at level 3).
+
+It works on mcap 1.6.0's private fields (the pinned version); where they are not found, or with
+``fast=False``, it is ``add_message`` one message at a time and ``Writer.flush``.
+"""
+import struct
+import sys
+import zlib
+from array import array
+from itertools import accumulate, chain, repeat
+
+import zstandard
+from mcap.records import Chunk, ChunkIndex, MessageIndex
+from mcap.writer import IndexType
+
+_HEADER = struct.Struct("<BQHIQQ")        # opcode, record length, channel, sequence, log, publish time
+_MESSAGE = 0x05
+_MESSAGE_INDEX = 0x07
+_INDEX_HEADER = struct.Struct("<BQHI")    # opcode, record length, channel, records' byte length
+_FIELDS = ("chunk_builder", "statistics", "record_builder", "stream", "chunk_indices", "index_types",
+           "enable_crcs", "flush")
+
+
+class _Index(MessageIndex):
+    """A channel's MessageIndex: its records (log time, offset) taken from the chunk's steps
+    when it is written (the messages at ``positions`` of every step), written with one pack."""
+
+    def __init__(self, channel_id, steps, positions):
+        super().__init__(channel_id=channel_id, records=[])
+        self.steps, self.positions = steps, positions
+
+    def write(self, stream):
+        steps, pos = self.steps, self.positions
+        if len(pos) == 1:
+            p = pos[0]
+            self.records = recs = [(t, offs[p]) for t, offs in steps]
+        else:
+            self.records = recs = [(t, offs[p]) for t, offs in steps for p in pos]
+        n = len(recs)
+        flat = array("Q", chain.from_iterable(recs))
+        if sys.byteorder != "little":                  # pragma: no cover
+            flat.byteswap()
+        stream.write(_INDEX_HEADER.pack(_MESSAGE_INDEX, 6 + 16 * n, self.channel_id, 16 * n) + flat.tobytes())
+
+
+class OpenChunk:
+    """``append(t, datas, sequence)``: one message per channel of ``channels`` (in that order;
+    a channel may recur), all at log and publish time t. ``finish()``: end the chunk and write
+    it out (``Writer.flush``); call it before ``Writer.finish``. The statistics (message counts,
+    first and last log times) of a chunk's messages are added when it ends."""
+
+    def __init__(self, writer, channels, level: int = 3, fast: bool = True):
+        self.channels = channels = tuple(channels)
+        self.fast = fast
+        if fast:
+            try:
+                f = {n: getattr(writer, f"_Writer__{n}") for n in _FIELDS}
+                f["chunk_builder"].message_indices, f["chunk_builder"].num_messages  # noqa: B018
+            except AttributeError:                     # pragma: no cover - another mcap version
+                self.fast = False
+        if not self.fast:
+            add = writer.add_message
+
+            def append_each(t, datas, sequence):
+                for cid, data in zip(channels, datas):
+                    add(cid, t, data, t, sequence)
+            self.append, self.finish = append_each, writer.flush
+            return
+        self._b, self._stats, self._records, self._stream = (
+            f["chunk_builder"], f["statistics"], f["record_builder"], f["stream"])
+        self._chunk_indices, self._write_out, self._crcs = f["chunk_indices"], f["flush"], f["enable_crcs"]
+        self._message_indexes = bool(f["index_types"] & IndexType.MESSAGE)
+        self._compress = zstandard.ZstdCompressor(level=level).compress
+        self._positions = {}                           # channel -> its positions in a step
+        for k, cid in enumerate(channels):
+            self._positions.setdefault(cid, []).append(k)
+        self._per_channel = [(cid, len(p)) for cid, p in self._positions.items()]
+        self._opcodes = (_MESSAGE,) * len(channels)
+        self._pieces, self._steps, self._size = [], [], 0
+        self.append, self.finish = self._append, self._finish
+
+    def _append(self, t, datas, sequence):
+        b, n = self._b, len(self.channels)
+        indices = b.message_indices
+        if not indices:                                # a new chunk (or the builder was reset)
+            self._pieces, self._steps, self._size = [], [], 0
+            for cid, pos in self._positions.items():   # in the order add_message creates them
+                indices[cid] = _Index(cid, self._steps, pos)
+        self._take_records()
+        lens = list(map(len, datas))
+        heads = map(_HEADER.pack, self._opcodes, map((22).__add__, lens), self.channels,
+                    repeat(sequence, n), repeat(t, n), repeat(t, n))
+        offs = list(accumulate(map((31).__add__, lens), initial=self._size))
+        self._size = offs[-1]
+        self._pieces += chain.from_iterable(zip(heads, datas))
+        self._steps.append((t, offs))
+        b.num_messages += n             # the Writer's own checks see the chunk; times: _settle
+
+    def _take_records(self):
+        """Records the Writer put into the chunk itself (its Schema and Channel records, when
+        they are registered) go into the pieces where they stand."""
+        rb = self._b.record_writer
+        if rb.count:
+            data = rb.end()
+            self._pieces.append(data)
+            self._size += len(data)
+
+    def _settle(self):
+        """The chunk's and the file's first and last log times and message counts, as
+        add_message would have kept them, for the chunk's steps."""
+        b, stats, steps = self._b, self._stats, self._steps
+        ts = [t for t, _ in steps]
+        lo, hi, n = min(ts), max(ts), len(steps) * len(self.channels)
+        b.message_start_time, b.message_end_time = lo, hi
+        if stats.message_count == 0:
+            stats.message_start_time = lo
+        else:
+            stats.message_start_time = min(lo, stats.message_start_time)
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.message_count += n
+        counts = stats.channel_message_counts
+        for cid, k in self._per_channel:
+            counts[cid] += k * len(steps)
+
+    def _finish(self):                                 # mcap 1.6.0's Writer.__finalize_chunk, then flush
+        b, records, stream, write_out = self._b, self._records, self._stream, self._write_out
+        if b.num_messages and b.message_indices and self._steps:   # (not reset since: recovery.restore)
+            self._settle()
+            self._take_records()
+            self._stats.chunk_count += 1
+            data = b"".join(self._pieces)
+            packed = self._compress(data)
+            chunk = Chunk(compression="zstd", data=packed, message_start_time=b.message_start_time,
+                          message_end_time=b.message_end_time,
+                          uncompressed_crc=zlib.crc32(data) if self._crcs else 0, uncompressed_size=len(data))
+            write_out()
+            start = stream.tell()
+            chunk.write(records)
+            index = ChunkIndex(message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
+                               chunk_start_offset=start, chunk_length=records.count, message_index_offsets={},
+                               message_index_length=0, compression="zstd", compressed_size=len(packed),
+                               uncompressed_size=len(data))
+            write_out()
+            at = stream.tell()
+            if self._message_indexes:
+                for cid, idx in b.message_indices.items():
+                    index.message_index_offsets[cid] = at + records.count
+                    idx.write(records)
+            index.message_index_length = records.count
+            write_out()
+            self._chunk_indices.append(index)
+            b.reset()
+        self._pieces, self._steps, self._size = [], [], 0
+        write_out()
+        stream.flush()
