@@ -1,11 +1,22 @@
-"""Cost per message of McapRecorder.write_step, against raw json.dumps + Writer.add_message.
+"""Cost per message of McapRecorder.write_step, against raw json.dumps + Writer.add_message,
+and the choices inside it measured against their alternatives.
 
     .venv/bin/python benchmarks/bench_mcap.py [--sats 4] [--links all|ring] [--steps 2000] [--numpy]
+                                              [--inputs random|paper] [--runs 5]
 
-Prints the median over 5 runs of µs/message for McapRecorder and for the baseline (the same
-messages built as dicts, json.dumps'ed and added with mcap's Writer.add_message), their ratio,
-and the two floors: float repr alone and Writer.add_message alone. Input values are random full-precision
-floats, generated before timing.
+Prints the median over --runs runs (interleaved) of µs/message for McapRecorder and for the
+baseline (the same messages built as dicts, json.dumps'ed and added with mcap's
+Writer.add_message), their ratio, and the two floors: float repr alone and Writer.add_message
+alone. Then, per logged step (µs, medians, interleaved):
+  * the encoder: a step's values to its messages' bytes with the one %-template, the floats'
+    text by repr (%r, the encoder before issue 15), by the standard library's json.dumps of
+    the values, or by orjson.dumps of them (the recorder's);
+  * the messages into a chunk and the chunk written (zstd level 3 both): Writer.add_message one
+    by one and Writer.flush, or chunk.OpenChunk (the recorder's);
+  * the whole write_step (file size too) at zstd level 1 and 3 and chunks of 256 KiB, 1 MiB and
+    4 MiB.
+Inputs: random full-precision floats (default), or --inputs paper: what McapSink hands the
+recorder over scenarios/paper.yaml's first 20 s (direct engine, every log_every steps).
 """
 import argparse
 import json
@@ -19,7 +30,7 @@ from pathlib import Path
 from mcap.writer import CompressionType, Writer
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-from swarm_fmu.mcaplog import McapRecorder  # noqa: E402
+from swarm_fmu.mcaplog import McapRecorder, chunk  # noqa: E402
 from swarm_fmu.mcaplog import schemas as S  # noqa: E402
 from swarm_fmu.mcaplog.tf import mrp_to_quat_xyzw  # noqa: E402
 
@@ -128,6 +139,124 @@ def repr_floor(inputs, n_sats):
     return time.perf_counter() - t0
 
 
+def paper_inputs(t_end=20.0):
+    """(sats, links, steps) as McapSink hands them to write_step over paper.yaml's first t_end s."""
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.master import run
+    from swarm_fmu_runner.sinks import McapSink
+    sc = load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "paper.yaml",
+                       [f"simulation.t_end={t_end}"])
+    sats = [s.name for s in sc.satellites]
+    links = [(lk.sender_name, lk.receiver_name) for lk in sc.network.links]
+    got = []
+
+    class Capture:
+        satellites, pair_names = sats, [f"{a}-{b}" for i, a in enumerate(sats) for b in sats[i + 1:]]
+
+        def write_step(self, t_ns, states, ref, pairs, lk, extras=()):
+            # the classic form (vectors, per-link tuples) that the baseline below takes too
+            states = [(st[0:3], st[3:6], st[6:9], st[9:12], st[12], st[13:16], st[16:19], st[19:22])
+                      for st in states]
+            got.append((states, ref, list(pairs), list(zip(*(c.tolist() for c in lk[:4])))))
+    run(sc, make_plant(sc, "direct"), make_network(sc),
+        [McapSink(Capture(), sc.simulation.log_every, sc.simulation.n_steps)])
+    return sats, links, got
+
+
+def _old_template(rec, values):
+    """The recorder's step template as it was before orjson: %r for every float, the links'
+    booleans as the strings true/false (%s), the /tf stamps as %d."""
+    parts = rec._template.decode().split("%s")
+    kinds = ["%r" if type(v) is float else "%d" if type(v) is int and type(v) is not bool else "%s" for v in values]
+    return "".join(p + k for p, k in zip(parts, kinds + [""]))
+
+
+def choices(folder, sats, links, inputs, runs):
+    """µs per logged step of the encoders, of the two ways into the chunk, and of write_step at
+    zstd levels and chunk sizes (with the file's size)."""
+    import orjson
+    h_ns = 10_000_000
+    rec = McapRecorder(folder / "values.mcap", sats, links)
+    values = [rec._values(k * h_ns, *inp, ()) for k, inp in enumerate(inputs)]
+    old = _old_template(rec, values[0])
+    tmpl = rec._template
+    null = type("Null", (), {"__repr__": lambda self: "null"})()
+
+    def enc_repr(vals):                # the encoder before issue 15 (nulls for non-finite floats)
+        total = sum(v for v in vals if type(v) is float)
+        args = [("true" if v else "false") if type(v) is bool else v for v in vals]
+        if total - total != 0.0:
+            args = [null if type(x) is float and x - x != 0.0 else x for x in args]
+        return (old % tuple(args)).encode()
+
+    def enc_json(vals):                # the standard library (nan/inf would be NaN/Infinity: not JSON)
+        return tmpl % tuple(json.dumps(vals, separators=(",", ":")).encode()[1:-1].split(b","))
+
+    def enc_orjson(vals):
+        return tmpl % tuple(orjson.dumps(vals)[1:-1].split(b","))
+
+    encoders = {"repr %r template": enc_repr, "json.dumps + split": enc_json, "orjson.dumps + split": enc_orjson}
+    for fn in encoders.values():       # all give the same floats
+        assert [json.loads(x) for x in fn(values[1]).split(b"\n")] == \
+               [json.loads(x) for x in enc_orjson(values[1]).split(b"\n")]
+    datas = [enc_orjson(v).split(b"\n") for v in values]
+    rec.close()
+    n = len(inputs)
+
+    def timed(fn):
+        t0 = time.perf_counter()
+        fn()
+        return (time.perf_counter() - t0) / n * 1e6
+
+    def into_chunk(fast):
+        with open(folder / "chunk.mcap", "wb") as fh:
+            w = Writer(fh, compression=CompressionType.ZSTD, chunk_size=1 << 62)
+            w.start()
+            sid = w.register_schema("x", "jsonschema", b"{}")
+            cids = [w.register_channel(f"/c{i}", "json", sid) for i in range(len(datas[0]))]
+            ch = chunk.OpenChunk(w, cids, fast=fast)
+            dt = timed(lambda: [ch.append(k * h_ns, d, k) for k, d in enumerate(datas)] and ch.finish())
+            w.finish()
+        return dt
+
+    def whole(level, size):
+        rec = McapRecorder(folder / f"w{level}_{size}.mcap", sats, links, chunk_size=size, zstd_level=level)
+        t0 = time.perf_counter()
+        for k, inp in enumerate(inputs):
+            rec.write_step(k * h_ns, *inp)
+        rec._finish_chunk()            # the last chunk's compression too (close adds fsyncs)
+        dt = (time.perf_counter() - t0) / n * 1e6
+        rec.close()
+        return dt, (folder / f"w{level}_{size}.mcap").stat().st_size
+
+    got = {}
+    grid = [(lv, sz) for sz in (1 << 18, 1 << 20, 1 << 22) for lv in (1, 3)]
+    for _ in range(runs):              # interleaved
+        for name, fn in encoders.items():
+            got.setdefault(name, []).append(timed(lambda: [fn(v) for v in values]))
+        for name, fast in (("Writer.add_message each", False), ("chunk.OpenChunk", True)):
+            got.setdefault(name, []).append(into_chunk(fast))
+        for lv, sz in grid:
+            dt, size = whole(lv, sz)
+            got.setdefault((lv, sz), []).append(dt)
+            got[("size", lv, sz)] = size
+    med = {k: statistics.median(v) for k, v in got.items() if not (isinstance(k, tuple) and k[0] == "size")}
+    per = len(datas[0])
+    print(f"per logged step ({per} messages), µs, medians of {runs}, interleaved:")
+    print("  encoder (the step's values -> its messages' bytes):")
+    for name in encoders:
+        print(f"    {name:28s} {med[name]:7.1f}   ({med[name] / med['orjson.dumps + split']:.2f}x orjson)")
+    print("  the messages into a chunk, and the chunk written (zstd level 3):")
+    for name in ("Writer.add_message each", "chunk.OpenChunk"):
+        print(f"    {name:28s} {med[name]:7.1f}")
+    print("  write_step, whole (encoder, chunk, compression), and the file:")
+    for lv, sz in grid:
+        print(f"    zstd level {lv}, chunks of {sz >> 10:5d} KiB  {med[(lv, sz)]:7.1f}   "
+              f"{got[('size', lv, sz)] / 1e6:6.2f} MB")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sats", type=int, default=4)
@@ -135,16 +264,20 @@ def main():
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--numpy", action="store_true", help="pass numpy arrays instead of lists")
+    ap.add_argument("--inputs", choices=["random", "paper"], default="random")
     args = ap.parse_args()
 
-    sats = [f"sat{k + 1}" for k in range(args.sats)]
-    if args.links == "all":
-        links = [(a, b) for a in sats for b in sats if a != b]
+    if args.inputs == "paper":
+        sats, links, inputs = paper_inputs()
     else:
-        links = [(sats[k], sats[(k + 1) % len(sats)]) for k in range(len(sats))]
-    inputs = make_inputs(len(sats), links, args.steps, args.numpy)
+        sats = [f"sat{k + 1}" for k in range(args.sats)]
+        if args.links == "all":
+            links = [(a, b) for a in sats for b in sats if a != b]
+        else:
+            links = [(sats[k], sats[(k + 1) % len(sats)]) for k in range(len(sats))]
+        inputs = make_inputs(len(sats), links, args.steps, args.numpy)
     per_step = len(sats) + 1 + 1 + len(links) + len(sats) + 1
-    n_msgs = per_step * args.steps
+    n_msgs = per_step * len(inputs)
 
     ours, base = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -156,7 +289,7 @@ def main():
         adds = statistics.median(add_only(folder, n_msgs) for _ in range(3)) / n_msgs * 1e6
     floor = repr_floor(inputs, len(sats)) / n_msgs * 1e6
     m_ours, m_base = statistics.median(ours), statistics.median(base)
-    print(f"{len(sats)} satellites, {len(links)} links: {per_step} messages/step, {args.steps} steps, "
+    print(f"{len(sats)} satellites, {len(links)} links: {per_step} messages/step, {len(inputs)} steps, "
           f"{'numpy' if args.numpy else 'list'} inputs, {size / 1e6:.2f} MB")
     print(f"McapRecorder.write_step : {m_ours:6.2f} us/message (median of {args.runs}; "
           f"runs {', '.join(f'{x:.2f}' for x in ours)})")
@@ -164,6 +297,9 @@ def main():
     print(f"ratio recorder/baseline : {m_ours / m_base:6.3f}")
     print(f"float repr alone        : {floor:6.2f} us/message (lower bound for exact JSON floats)")
     print(f"Writer.add_message alone: {adds:6.2f} us/message (pre-built payloads, zstd chunks)")
+    print()
+    with tempfile.TemporaryDirectory() as tmp:
+        choices(Path(tmp), sats, links, inputs, args.runs)
 
 
 if __name__ == "__main__":

@@ -75,6 +75,9 @@ def whole_process(repeats, tmp):
 
 
 def logging_share(repeats, tmp, t_end=20.0):
+    """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved: the
+    medians of the loop's wall time (recorder closed inside), and the median CPU time spent in
+    the sink and the close (timed inside the run with the loop: less exposed to other jobs)."""
     from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu.network.make import make_network
@@ -83,20 +86,34 @@ def logging_share(repeats, tmp, t_end=20.0):
     from swarm_fmu_runner.sinks import McapSink
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
     sim = sc.simulation
-    on, off = [], []
+    on, off, inside = [], [], []
     for i in range(repeats):
         for log, bucket in ((True, on), (False, off)):
             plant, net = make_plant(sc, "fmu"), make_network(sc)
             rec = McapRecorder(Path(tmp) / f"x{i}.mcap", satellites=[s.name for s in sc.satellites],
                                links=[(l.sender_name, l.receiver_name) for l in sc.network.links])
-            sinks = [McapSink(rec, sim.log_every, sim.n_steps)] if log else []
+            sinks, spent = [], [0.0]
+            if log:
+                sink, clock = McapSink(rec, sim.log_every, sim.n_steps), time.process_time
+
+                def timed(*a, sink=sink, clock=clock, spent=spent):
+                    c0 = clock()
+                    sink(*a)
+                    spent[0] += clock() - c0
+                sinks = [timed]
             t0 = time.perf_counter()
+            c0 = time.process_time()
             run(sc, plant, net, sinks)
+            c1 = time.process_time()
             rec.close("ok")
             bucket.append(time.perf_counter() - t0)
+            if log:
+                inside.append((spent[0] + time.process_time() - c1, c1 - c0 - spent[0]))
             plant.close()
     a, b = statistics.median(on), statistics.median(off)
-    return a, b
+    mcap = statistics.median(x for x, _ in inside)
+    loop = statistics.median(y for _, y in inside)
+    return a, b, mcap / (mcap + loop)
 
 
 def ring(repeats, tmp, sizes):
@@ -116,8 +133,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="ring N = 256 for 0.5 s, fewer steps elsewhere")
+    ap.add_argument("--only", choices=["logging"], help="just the MCAP logging share")
     args = ap.parse_args(argv)
     R = args.repeats
+    if args.only == "logging":
+        with tempfile.TemporaryDirectory() as tmp:
+            on, off, cpu = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        print(f"MCAP logging share (paper, FMU engine, master loop, medians of {R}, interleaved): "
+              f"{100 * (on - off) / on:.1f} % ({on:.3f} s vs {off:.3f} s without the MCAP sink); "
+              f"CPU time in the sink and close: {100 * cpu:.1f} % of the run's; target <= 5 %")
+        return 0
     err = check_monolith()
     print(f"monolith vs direct engine, paper.yaml first 5 s: max |difference| = {err:.2g} (<= 1e-9)")
     load0 = os.getloadavg()
@@ -125,7 +150,7 @@ def main(argv=None):
         wp = whole_process(R, tmp)
         fl = bench_fmi_floor.measure(R)
         rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
-        log_on, log_off = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        log_on, log_off, log_cpu = logging_share(R, tmp, 10.0 if args.quick else 20.0)
     load1 = os.getloadavg()
     print(f"medians of {R}, interleaved; load average (1 min) {load0[0]:.1f} before, {load1[0]:.1f} after, "
           f"on {os.cpu_count()} cores")
@@ -153,7 +178,8 @@ def main(argv=None):
     row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", "<= 17x", r64 <= 17)
     share = (log_on - log_off) / log_on
     row("MCAP logging share of the run (paper, FMU engine, master loop)",
-        f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink)", "<= 5 %", share <= 0.05)
+        f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink; CPU time in the sink "
+        f"and close: {100 * log_cpu:.1f} % of the run's)", "<= 5 %", share <= 0.05)
     print()
     print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['floor']['get']:.2f}, set {fl['floor']['set']:.2f}, "
           f"doStep {fl['floor']['doStep']:.2f} µs; FMU engine: {fl['calls'] / fl['n_sats']:.2f} calls per "

@@ -1,10 +1,12 @@
 """What the master feeds at every step: the MCAP log (decimated) and the run summary (every step)."""
 import math
+from operator import itemgetter
 
 import numpy as np
 
 from swarm_fmu.analysis import HOLD_S, pair_angles_deg, pair_names, relative_angle_deg
 from swarm_fmu.core.mrp import principal_angle, relative
+from swarm_fmu.mcaplog import LinkColumns
 
 from .plant import OMEGA, OMEGA_BR, SIGMA, SIGMA_BR, THETA, TORQUE, TORQUE_CMD
 
@@ -24,21 +26,29 @@ class McapSink:
     def __call__(self, k, t, plant, network, s):
         if k % self.every and k != self.last:
             return
-        states = []
-        for x, o, si in zip(plant.x, plant.out, s):
-            states.append((x[SIGMA], x[OMEGA], o[SIGMA_BR], o[OMEGA_BR], o[THETA], o[TORQUE_CMD], o[TORQUE], si))
+        xs, flat = plant.x, _STATE_ORDER
+        states = [flat((*x, *o, *si)) for x, o, si in zip(xs, plant.out, s)]
         ref = plant.ref
-        delay, weight, active, clamped = network.link_state(k)
-        lost, held = network.link_faults(k)
-        links = list(zip(delay.tolist(), weight.tolist(), active.tolist(), clamped.tolist(),
-                         lost.tolist(), held.tolist()))
-        sig = [x[SIGMA] for x in plant.x]
+        links = LinkColumns(*network.link_state(k), *network.link_faults(k))
+        sig = [x[SIGMA] for x in xs]
         if self.pairs is None:
             angles = pair_angles_deg(sig)
         else:                          # the same formula as pair_angles_deg, on the chosen pairs
             angles = [math.degrees(principal_angle(relative(sig[j], sig[i]))) for i, j in self.pairs]
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]), angles, links,
                             plant.extras() if self.extras else ())
+
+
+def _state_order():
+    """A /sat/<name>/state message's 22 floats from a satellite's x (6), out (13) and s (3)
+    concatenated: sigma_BN, omega_BN_B, sigma_BR, omega_BR_B, theta_err_deg, torque_cmd_B,
+    torque_B, s (McapRecorder.write_step's flat state)."""
+    x, o, s = list(range(6)), list(range(6, 19)), list(range(19, 22))
+    order = x[SIGMA] + x[OMEGA] + o[SIGMA_BR] + o[OMEGA_BR] + [o[THETA]] + o[TORQUE_CMD] + o[TORQUE] + s
+    return itemgetter(*order)
+
+
+_STATE_ORDER = _state_order()
 
 
 #: steps of the run summary kept in memory at once; each full block is processed vectorised
