@@ -34,24 +34,36 @@ _FIELDS = ("chunk_builder", "statistics", "record_builder", "stream", "chunk_ind
 
 class _Index(MessageIndex):
     """A channel's MessageIndex: its records (log time, offset) taken from the chunk's steps
-    when it is written (the messages at ``positions`` of every step), written with one pack."""
+    when it is written (the messages at ``positions`` of every step), packed by array slicing."""
 
-    def __init__(self, channel_id, steps, positions):
+    def __init__(self, channel_id, chunk, positions):
         super().__init__(channel_id=channel_id, records=[])
-        self.steps, self.positions = steps, positions
+        self.chunk, self.positions = chunk, positions
 
     def write(self, stream):
-        steps, pos = self.steps, self.positions
-        if len(pos) == 1:
-            p = pos[0]
-            self.records = recs = [(t, offs[p]) for t, offs in steps]
-        else:
-            self.records = recs = [(t, offs[p]) for t, offs in steps for p in pos]
-        n = len(recs)
-        flat = array("Q", chain.from_iterable(recs))
+        ts, offs, per_step = self.chunk.times(), self.chunk.offsets, self.chunk.per_step
+        pos, steps = self.positions, len(ts)
+        k = len(pos)
+        recs = array("Q", bytes(16 * k * steps))      # (t, offset) pairs, step by step
+        for j, p in enumerate(pos):
+            recs[2 * j::2 * k] = ts
+            recs[2 * j + 1::2 * k] = offs[p::per_step]
         if sys.byteorder != "little":                  # pragma: no cover
-            flat.byteswap()
-        stream.write(_INDEX_HEADER.pack(_MESSAGE_INDEX, 6 + 16 * n, self.channel_id, 16 * n) + flat.tobytes())
+            recs.byteswap()
+        n = k * steps
+        stream.write(_INDEX_HEADER.pack(_MESSAGE_INDEX, 6 + 16 * n, self.channel_id, 16 * n) + recs.tobytes())
+
+
+class _Steps:
+    """The open chunk's steps: their log times, and the offsets of all their messages in a row."""
+
+    def __init__(self, per_step):
+        self.per_step, self.ts, self.offsets, self._ts = per_step, [], array("Q"), None
+
+    def times(self):
+        if self._ts is None or len(self._ts) != len(self.ts):
+            self._ts = array("Q", self.ts)
+        return self._ts
 
 
 class OpenChunk:
@@ -87,14 +99,14 @@ class OpenChunk:
             self._positions.setdefault(cid, []).append(k)
         self._per_channel = [(cid, len(p)) for cid, p in self._positions.items()]
         self._opcodes = (_MESSAGE,) * len(channels)
-        self._pieces, self._steps, self._size = [], [], 0
+        self._pieces, self._steps, self._size = [], _Steps(len(channels)), 0
         self.append, self.finish = self._append, self._finish
 
     def _append(self, t, datas, sequence):
         b, n = self._b, len(self.channels)
         indices = b.message_indices
         if not indices:                                # a new chunk (or the builder was reset)
-            self._pieces, self._steps, self._size = [], [], 0
+            self._pieces, self._steps, self._size = [], _Steps(n), 0
             for cid, pos in self._positions.items():   # in the order add_message creates them
                 indices[cid] = _Index(cid, self._steps, pos)
         self._take_records()
@@ -102,9 +114,10 @@ class OpenChunk:
         heads = map(_HEADER.pack, self._opcodes, map((22).__add__, lens), self.channels,
                     repeat(sequence, n), repeat(t, n), repeat(t, n))
         offs = list(accumulate(map((31).__add__, lens), initial=self._size))
-        self._size = offs[-1]
+        self._size = offs.pop()
         self._pieces += chain.from_iterable(zip(heads, datas))
-        self._steps.append((t, offs))
+        self._steps.ts.append(t)
+        self._steps.offsets.extend(offs)
         b.num_messages += n             # the Writer's own checks see the chunk; times: _settle
 
     def _take_records(self):
@@ -119,9 +132,8 @@ class OpenChunk:
     def _settle(self):
         """The chunk's and the file's first and last log times and message counts, as
         add_message would have kept them, for the chunk's steps."""
-        b, stats, steps = self._b, self._stats, self._steps
-        ts = [t for t, _ in steps]
-        lo, hi, n = min(ts), max(ts), len(steps) * len(self.channels)
+        b, stats, ts = self._b, self._stats, self._steps.ts
+        lo, hi, n = min(ts), max(ts), len(ts) * len(self.channels)
         b.message_start_time, b.message_end_time = lo, hi
         if stats.message_count == 0:
             stats.message_start_time = lo
@@ -131,11 +143,11 @@ class OpenChunk:
         stats.message_count += n
         counts = stats.channel_message_counts
         for cid, k in self._per_channel:
-            counts[cid] += k * len(steps)
+            counts[cid] += k * len(ts)
 
     def _finish(self):                                 # mcap 1.6.0's Writer.__finalize_chunk, then flush
         b, records, stream, write_out = self._b, self._records, self._stream, self._write_out
-        if b.num_messages and b.message_indices and self._steps:   # (not reset since: recovery.restore)
+        if b.num_messages and b.message_indices and self._steps.ts:   # (not reset since: recovery.restore)
             self._settle()
             self._take_records()
             self._stats.chunk_count += 1
@@ -161,6 +173,6 @@ class OpenChunk:
             write_out()
             self._chunk_indices.append(index)
             b.reset()
-        self._pieces, self._steps, self._size = [], [], 0
+        self._pieces, self._steps, self._size = [], _Steps(len(self.channels)), 0
         write_out()
         stream.flush()
