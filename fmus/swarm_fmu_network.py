@@ -151,7 +151,7 @@ class SwarmNetwork(SwarmSlave):
 
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
-        if self.invalid is None and self.net is not None:
+        if self.invalid is None and self.net is not None and len(state["r"]) == len(self.r):
             self.initialize()
             for k, s in enumerate(state["samples"]):
                 self.put(self.vr_s, s)

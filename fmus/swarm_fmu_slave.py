@@ -586,13 +586,18 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
         return state
 
     def _set_r(self, values):
-        """Restore self.r in place (its size is fixed: the loader holds its address)."""
+        """Restore self.r in place (its size is fixed: the loader holds its address); False, after
+        logging why, if the values cannot be this FMU's."""
         if len(values) != len(self.r):
-            raise ValueError(f"an FMU state of {len(values)} values, not {len(self.r)}: not one of this FMU")
+            self._refuse("fmi2SetFMUstate", f"the state holds {len(values)} Real values, this FMU {len(self.r)}: "
+                                            f"not a state of this FMU")
+            return False
         self.r[:] = array("d", [math.nan if x is None else x for x in values])
+        return True
 
     def _set_fmu_state(self, state):
-        self._set_r(state["r"])
+        if not self._set_r(state["r"]):
+            return
         self._ctl[STALE] = state.get("stale", 0)
         self.invalid = state["invalid"]
         self.initialized = state.get("initialized", self.initialized)

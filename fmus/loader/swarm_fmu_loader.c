@@ -59,6 +59,8 @@
  * instance that owns it) and after any call returning fmi2Fatal. Without a registration (no loader
  * at the slave's path, a build without it, ctypes missing) everything goes through pythonfmu.
  * swarm_fmu_loader_stats(component, counts) reports how many calls took which path (tests).
+ * A get/set whose value or value-reference array is NULL while n > 0 is refused here with fmi2Error
+ * and one message (pythonfmu's binary would dereference it).
  *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
  *   cc -shared -fPIC -O2 -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11 -Wl,-z,nodelete

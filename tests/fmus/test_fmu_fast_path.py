@@ -131,6 +131,7 @@ COORD = [18.0, 0.01, -0.02, 0.03, 0.004]
 def controller(state, coord=None):
     """The slave class in this process, default parameters: (s, torque_B) after these inputs."""
     c = AttitudeController(instance_name="c")
+    assert not c.shared                            # made in-process: no loader, every call in Python
     c.setup_experiment(0.0)
     c.enter_initialization_mode()
     c.exit_initialization_mode()
@@ -366,6 +367,22 @@ out["log"] = LOG
     assert d1 == [0.5, 0.6, 0.7] and r1 == [0.25, 0.0, 0.0]
     assert c3 == [0.0] * 18
     assert all(st["registered"] == 2 and st["get_fast"] >= 1 for st in m["stats"])
+
+
+def test_a_state_of_another_fmu_is_refused_not_fatal(dirs):
+    m = run(dirs, r'''
+ref, ctl = Inst("AttitudeReference", "ref").start(), Inst("AttitudeController", "ctl").start()
+blob = ref.fmu.serializeFMUstate(ref.fmu.getFMUstate())
+n0 = len(LOG)
+try:
+    ctl.fmu.setFMUstate(ctl.fmu.deSerializeFMUstate(blob))
+    out["status"] = 0
+except Exception as e:
+    out["status"] = getattr(e, "status", repr(e))
+out["log"], out["stats"] = LOG[n0:], ctl.stats()
+''')
+    assert m["status"] == ERROR and len(m["log"]) == 1 and "not a state of this FMU" in m["log"][0][1]
+    assert m["stats"]["registered"] == 2
 
 
 def test_null_arrays_bad_value_references_and_stray_registrations_never_crash(dirs):
