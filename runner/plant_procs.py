@@ -1,31 +1,35 @@
-"""The FMU engine over several processes: the satellites' FMU instances split over P worker
-processes that step in lock-step with the master (``swarm-run --processes P``).
+"""The FMU engine over several processes: the satellites' FMU instances split over P processes
+that step in lock-step (``swarm-run --processes P``): this one and P - 1 spawned workers.
 
-Worker w holds an ordinary :class:`~.plant_fmu.FmuPlant` over a contiguous slice of the
+Each process holds an ordinary :class:`~.plant_fmu.FmuPlant` over a contiguous slice of the
 satellites (their dynamics and controller instances, plus its own instance of the reference
-FMU, which is deterministic: every worker computes the same floats). The network and the sinks
-stay in the master. Per step, per worker, one message each way and one more back:
+FMU, which is deterministic: every process computes the same floats). This process's slice is
+the first and smaller (``default_share``: it also runs the network and the sinks). Per step,
+per worker, one message each way and one more back:
 
-- ``actuate(rows)``: the master writes the slice's coordination rows into the worker's
+- ``actuate(rows)``: the master writes each worker's coordination rows into the worker's
   shared-memory block and sends ``B``; the worker runs phase B (rows -> torque -> dynamics),
-  writes ``out`` and answers ``o``. Then, without waiting, it does what the master's loop
-  calls next (``advance(t_k, h)``, then phase A at t_k+1: x, ref, s into shared memory) and
-  answers ``s``; meanwhile the master's sinks log step k.
-- ``advance(t, h)`` collects the ``s`` answers (or the error of the worker's doStep);
-  ``sliding(t)`` reads x, ref and s from shared memory.
+  writes ``out`` and answers ``o``. Then, without waiting, it does what the master's loop calls
+  next (``advance(t_k, h)``, then phase A at t_k+1: x, ref, s into shared memory) and answers
+  ``s``. The master meanwhile runs the same for its own slice, then its sinks log step k.
+- ``advance(t, h)`` collects the ``s`` answers; ``sliding(t)`` reads x, ref and s from shared
+  memory. (Called in any other order, each call is made explicitly instead.)
 
 So the results are bit-identical to one process: every instance gets the same inputs, in the
-same order, as float64; the master reads the satellites in scenario order. An error in a worker
-comes back as the same FmuError (instance, call, time, the FMU's log) at the same call of the
-master's loop as in one process; a worker that dies raises :class:`WorkerDied` (an FmuError:
-the run fails with exit 1 and keeps its MCAP). Workers ignore SIGINT (the master's Ctrl-C stops
-the run at a step boundary and closes them); a worker whose master is gone (its pipe reaches
-EOF, or its parent changes) frees its FMUs and exits.
+same order, as float64; the satellites are read back in scenario order. An error in any
+process comes back as the same FmuError (instance, call, time, the FMU's log), raised by the
+same call of the master's loop, the first in satellite order first, as in one process; a
+worker that dies raises :class:`WorkerDied` (an FmuError: the run fails with exit 1 and keeps
+its MCAP). Workers ignore SIGINT (a terminal's Ctrl-C reaches them too; the master stops the
+run at a step boundary and closes them); a worker whose master is gone (its pipe reaches EOF,
+or its parent changes) frees its FMUs and exits.
 
 The transport: a multiprocessing Pipe per worker for the messages (EOF tells either side the
-other is gone) and a RawArray of float64 per worker for the data (an unlinked file in /dev/shm:
-nothing named is left behind, even by a killed master). Start method: spawn (never fork after
-FMUs were loaded).
+other is gone; measured 20-60 us a round trip here, semaphores 5-30 us, both small against a
+step of many satellites) and a RawArray of float64 per worker for the data (an unlinked file
+in /dev/shm: nothing named is left behind, even by a killed master). Start method: spawn
+(never fork after FMUs were loaded). The scenario's own FMUs (fmus: / components:) are
+refused (:func:`refusal`). docs/processes.md has the measurements.
 """
 from __future__ import annotations
 
@@ -46,9 +50,10 @@ from swarm_fmu.wiring.check import FmuInterfaceError
 
 from .fmi import FmuError
 
-#: the smallest swarm at which 2 worker processes beat 1 process on the ring
-#: (benchmarks/bench_processes.py, 2 cores; docs/processes.md): ``--processes auto`` uses 2 from here
-BREAK_EVEN_N = 64
+#: the smallest swarm at which 2 processes beat 1 on the ring
+#: (benchmarks/bench_processes.py on 2 cores: 1.5x at N = 128 and 256 with the load average below 1,
+#: no gain when other work keeps both cores busy; docs/processes.md): ``--processes auto`` uses 2 from here
+BREAK_EVEN_N = 128
 
 _NR, _NX, _NS, _NO, _NC = len(REF_OUT), len(DYN_OUT), len(SLIDING), len(CTL_OUT), len(COORD)
 _STEP = struct.Struct("<dddB")       # t, h, t_next, advance?
@@ -213,6 +218,8 @@ class ProcessPlant:
         self._closed, self._broken = False, None
         self._ahead = None            # the t at which the workers run (or ran) phase A ahead of sliding(t)
         self._expect = None           # the (t, h) of the advance they do ahead
+        self._pending = ([], [], None)  # this process's s, x, ref at the next sliding(t)
+        self._later = self._adv_error = None   # errors met ahead, for the call that raises them
         self._t = None
         self.x = self.ref = self.out = None
         atexit.register(self.close)
@@ -316,10 +323,9 @@ class ProcessPlant:
         if first is not None:
             raise self._fail(first)
 
-    def _collect(self, local_error):
-        """The workers' answers for phase A (after their advance, when they ran ahead), raised in
-        the order the one-process plant meets them: an advance error of any (the advance came
-        first), then this process's phase-A error (its satellites come first), then a worker's."""
+    def _collect(self):
+        """Every worker's answer to phase A (after its advance, when it ran ahead): (the first
+        advance error, the first phase-A error), in worker (= satellite) order."""
         first_adv, first_a = None, None
         for w in range(len(self._conns)):
             try:
@@ -331,9 +337,7 @@ class ProcessPlant:
                     first_adv = first_adv or e
                 else:
                     first_a = first_a or e
-        for e in (first_adv, local_error, first_a):
-            if e is not None:
-                raise self._fail(e)
+        return first_adv, first_a
 
     def _local_call(self, fn, *args):
         try:
@@ -343,30 +347,46 @@ class ProcessPlant:
             raise
 
     # ---- the three calls ---------------------------------------------------------------------------
+    # In the master's loop order (sliding, actuate, advance at t_k = k h) everything runs one call
+    # ahead: actuate(rows) sends the workers their rows, runs this process's phase B, advance and
+    # phase A at t_k+1, then waits for the workers' out; the workers go on with their advance and
+    # phase A while the sinks log step k; advance() collects them. Each error is raised by the
+    # call that raises it in one process, the first in satellite order first.
+    def _local_a(self, t):
+        local = self._local
+        s = list(local.sliding(t))
+        return s, local.x, local.ref
+
     def sliding(self, t):
         self._check()
         if self._expect is not None:
             raise RuntimeError(f"ProcessPlant: sliding({t!r}) before the advance{self._expect!r} the workers made")
-        if self._ahead is None:
+        if self._ahead is None:       # the first step, or not the master's loop order
             self._send_all(b"A" + _TIME.pack(t))
+            local_error = None
+            self._pending = ([], [], None)
+            if self._local is not None:
+                try:
+                    self._pending = self._local_a(t)
+                except Exception as e:    # noqa: BLE001 - raised in order below
+                    local_error = e
+            _, first = self._collect()
+            for e in (local_error, first):
+                if e is not None:
+                    raise self._fail(e)
         elif self._ahead != t:
             raise RuntimeError(f"ProcessPlant: sliding({t!r}) after the workers ran ahead to {self._ahead!r}")
-        self._ahead = None
-        local, s, local_error = self._local, [], None
-        if local is not None:         # meanwhile the workers finish their step and their phase A
-            try:
-                s = list(local.sliding(t))
-            except Exception as e:    # noqa: BLE001 - raised in order by _collect
-                local_error = e
-        self._collect(local_error)
-        self._t = t
-        x = list(local.x) if local is not None else []
+        elif self._later is not None:
+            raise self._fail(self._later)
+        self._ahead, self._t = None, t
+        s, x, ref = self._pending
+        s, x = list(s), list(x)
         for arr, (xo, so, oo, _, _), (a, b) in zip(self._arrs, self._lay, self._slices):
             n = b - a
             fx, fs = arr[xo:so], arr[so:oo]
             x += [fx[i:i + _NX] for i in range(0, _NX * n, _NX)]
             s += [fs[i:i + _NS] for i in range(0, _NS * n, _NS)]
-        self.ref = list(local.ref) if local is not None else self._arrs[0][:_NR]
+        self.ref = list(ref) if ref is not None else self._arrs[0][:_NR]
         self.x = x
         return s
 
@@ -383,17 +403,30 @@ class ProcessPlant:
                 self._conns[w].send_bytes(msg)
             except OSError:
                 raise self._fail(self._died(w)) from None
-        local = self._local
+        local, out = self._local, []
+        self._later = self._adv_error = None
         if local is not None:
             self._local_call(local.actuate, coordination[:self._m])
+            out = list(local.out)
+            if ahead:                 # this process's advance and phase A at t_next, while the workers run
+                try:
+                    local.advance(t, h)
+                except Exception as e:    # noqa: BLE001 - raised by advance()
+                    self._adv_error = e
+                else:
+                    try:
+                        self._pending = self._local_a(t_next)
+                    except Exception as e:    # noqa: BLE001 - raised by sliding(t_next)
+                        self._later = e
         self._gather(b"o", "actuate")
-        out = list(local.out) if local is not None else []
         for arr, (_, _, oo, ro, _), (a, b) in zip(self._arrs, self._lay, self._slices):
             fo = arr[oo:ro]
             out += [fo[i:i + _NO] for i in range(0, _NO * (b - a), _NO)]
         self.out = out
-        if ahead:                     # the workers go on with advance(t, h) and phase A at t_next
+        if ahead:
             self._ahead, self._expect = t_next, (t, h)
+            if local is None:
+                self._pending = ([], [], None)
 
     def extras(self) -> list[float]:
         return []
@@ -409,8 +442,12 @@ class ProcessPlant:
         if self._expect != (t, h):
             raise RuntimeError(f"ProcessPlant: advance{(t, h)!r} where the workers stepped {self._expect!r}")
         self._expect = None
-        if self._local is not None:   # the workers' answers (their advance's error) come with sliding
-            self._local_call(self._local.advance, t, h)
+        if self._adv_error is not None:   # this process's satellites come first
+            raise self._fail(self._adv_error)
+        first_adv, first_a = self._collect()
+        if first_adv is not None:
+            raise self._fail(first_adv)
+        self._later = self._later or first_a
 
     def logs(self) -> dict:
         """Every instance's FMU log messages (the reference's from this process, or worker 1)."""

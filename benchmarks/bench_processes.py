@@ -1,0 +1,120 @@
+"""The plant across processes: wall time per simulated second for the ring of N satellites
+(scenarios/ring-64.yaml with satellites.generate.count = N), FMU engine, with 1 process (the
+one-process FmuPlant) against P = 2 worker processes (plant_procs.ProcessPlant), N = 16, 64,
+128, 256.
+
+Per (N, P): the median of --repeats runs of --t-end simulated seconds of the master loop with
+the sinks swarm-run uses (MCAP every log_every steps, summary every step); the plant's start-up
+(for P = 2: spawning the workers, which build their FMU instances in parallel) is timed apart.
+The runs of P = 1 and P = 2 are interleaved (1, 2, 1, 2, ...), so load from others on the
+machine hits both alike; the load average is printed before and after.
+The machine's own ceiling, so the speed-up reads against what its cores give while others use
+them: two one-process runs of the largest N started together in two processes (nothing shared),
+ceiling = 2 x (alone) / (together).
+Target: N = 256 at least 1.6x faster with P = 2 than with P = 1. Break-even: the smallest N
+measured at which P = 2 is faster (plant_procs.BREAK_EVEN_N is set from it).
+
+Run: .venv/bin/python benchmarks/bench_processes.py [--repeats 3] [--t-end 2] [--sizes 16 64 128 256]
+"""
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RING = ROOT / "scenarios" / "ring-64.yaml"
+
+
+def one(n, processes, t_end, tmp):
+    from swarm_fmu.mcaplog import McapRecorder
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner import sinks as S
+    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.master import run
+    sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
+    sim = sc.simulation
+    t0 = time.perf_counter()
+    plant, net = make_plant(sc, "fmu", processes=processes), make_network(sc)
+    build = time.perf_counter() - t0
+    try:
+        rec = McapRecorder(Path(tmp) / f"ring{n}-{processes}.mcap", satellites=[s.name for s in sc.satellites],
+                           links=[(lk.sender_name, lk.receiver_name) for lk in sc.network.links],
+                           pairs=S.selected_pair_names(sc))
+        sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), S.SummarySink(sc)]
+        t0 = time.perf_counter()
+        run(sc, plant, net, sinks)
+        loop = time.perf_counter() - t0
+        rec.close("ok")
+    finally:
+        plant.close()
+    return {"build": build, "loop": loop / t_end}
+
+
+def _together(args):
+    n, t_end = args
+    with tempfile.TemporaryDirectory() as tmp:
+        return one(n, 1, t_end, tmp)["loop"]
+
+
+def ceiling(n, t_end, tmp, repeats):
+    """2 x (one run alone) / (each of two runs started together): what 2 processes can give."""
+    import multiprocessing as mp
+    ratios = []
+    with mp.get_context("spawn").Pool(2) as pool:
+        pool.map(_together, [(4, 0.1)] * 2)                 # warm the pool's imports
+        for _ in range(repeats):
+            alone = one(n, 1, t_end, tmp)["loop"]
+            both = pool.map(_together, [(n, t_end)] * 2)
+            ratios.append(2 * alone / statistics.mean(both))
+    return statistics.median(ratios)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--t-end", type=float, default=2.0)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[16, 64, 128, 256])
+    ap.add_argument("--processes", type=int, default=2, help="worker processes to compare with 1")
+    args = ap.parse_args(argv)
+    P = args.processes
+    load0 = os.getloadavg()
+    res = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        one(4, 1, 0.1, tmp)                              # warm-up: imports, the FMU build check
+        one(4, P, 0.1, tmp)
+        for n in args.sizes:
+            runs = {1: [], P: []}
+            for _ in range(args.repeats):                # interleaved
+                runs[1].append(one(n, 1, args.t_end, tmp))
+                runs[P].append(one(n, P, args.t_end, tmp))
+            res[n] = {p: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for p, rs in runs.items()}
+        top = max(res)
+        ceil = ceiling(top, args.t_end, tmp, args.repeats)
+    load1 = os.getloadavg()
+    print(f"ring of N satellites, FMU engine, h = 0.01 s, sinks on (MCAP every 10 steps, summary), "
+          f"{args.t_end:g} s simulated, median of {args.repeats}, P = 1 and P = {P} interleaved; "
+          f"{os.cpu_count()} cores")
+    print(f"load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+          f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
+    print(f"{'N':>4} {'P=1 s/s':>9} {f'P={P} s/s':>9} {'speed-up':>9} {'P=1 build s':>12} {f'P={P} build s':>12}")
+    for n, r in res.items():
+        print(f"{n:>4} {r[1]['loop']:9.3f} {r[P]['loop']:9.3f} {r[1]['loop'] / r[P]['loop']:8.2f}x "
+              f"{r[1]['build']:12.2f} {r[P]['build']:12.2f}")
+    faster = [n for n, r in res.items() if r[P]["loop"] < r[1]["loop"]]
+    slower = [n for n, r in res.items() if r[P]["loop"] >= r[1]["loop"]]
+    even = min((n for n in faster if all(m < n for m in slower)), default=None)
+    print(f"break-even: P = {P} is faster from N = {even} on" if even is not None
+          else f"break-even: P = {P} is not faster at any N measured")
+    ratio = res[top][1]["loop"] / res[top][P]["loop"]
+    print(f"the machine's ceiling at N = {top}: two one-process runs together did {ceil:.2f}x the work of one"
+          f" alone (P = {P} reached {ratio / ceil:.0%} of it)")
+    print(f"N = {top}: {ratio:.2f}x with P = {P} (target >= 1.6x at N = 256): {'PASS' if ratio >= 1.6 else 'FAIL'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
