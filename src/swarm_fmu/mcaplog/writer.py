@@ -1,9 +1,10 @@
 """McapRecorder: the swarm-fmu MCAP sink (format: docs/mcap-format.md).
 
-Speed: a step's values are turned into JSON text by one orjson.dumps of them all (exact:
-the shortest text that reads back as the same float), and rendered with one pre-built
-%-template covering all of the step's messages (one line each); the messages go into the open
-chunk as a list of pieces, joined and compressed once when the chunk ends (chunk.py). benchmarks/bench_mcap.py measures it against the alternatives.
+Speed: a step's values are turned into JSON text by one orjson.dumps of them all (exact: the
+shortest text that reads back as the same float; nan and inf as null), and rendered with one
+pre-built %-template covering all of the step's messages (one line each); the messages go into
+the open chunk as a list of pieces, joined and compressed (zstd level 1) once when the chunk
+ends (chunk.py). benchmarks/bench_mcap.py measures each choice against its alternatives.
 
 Atomic output: messages go to a hidden ``.<name>.<random>.part`` file next to ``path``; close()
 finishes the MCAP and renames it onto ``path`` (status "ok") or onto ``<stem>.failed.mcap`` /
