@@ -104,3 +104,27 @@ def test_the_text_is_json_numbers_that_python_reads_as_the_same_floats(tmp_path,
         text = dumps([x])[1:-1].decode()
         assert json.loads(text) == float(repr(x)) and _bits(json.loads(text)) == _bits(x), (x, text)
         assert text.replace("-", "").replace(".", "").replace("e", "").replace("+", "").isdigit()
+
+
+def test_flat_states_and_link_columns_write_the_same_file_as_the_classic_form(tmp_path, swarm):
+    import numpy as np
+    from swarm_fmu.mcaplog import LinkColumns
+
+    def flat(st):
+        sig, om, sbr, obr, th, tc, tq, s = st
+        return (*sig, *om, *sbr, *obr, th, *tc, *tq, *s)
+
+    with McapRecorder(tmp_path / "a.mcap", swarm.SATS, swarm.LINKS) as a, \
+            McapRecorder(tmp_path / "b.mcap", swarm.SATS, swarm.LINKS) as b:
+        for k in range(40):
+            t, states, ref, pairs, links = swarm.step(k)
+            a.write_step(t, states, ref, pairs, links)
+            cols = [np.array(c) for c in zip(*links)]
+            b.write_step(t, [flat(st) for st in states], ref, pairs,
+                         LinkColumns(*cols, np.zeros(len(links), bool), [False] * len(links)))
+        with pytest.raises(ValueError):                        # columns of different lengths
+            b.write_step(t, [flat(st) for st in states], ref, pairs, LinkColumns(*cols[:3], cols[3][:1], [], []))
+        with pytest.raises(ValueError):                        # a flat state of the wrong length
+            b.write_step(t, [flat(st)[:21] for st in states], ref, pairs, links)
+        assert a.steps == b.steps == 40
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
