@@ -92,6 +92,13 @@ def _notice(why: str):
 #: no fused multiply-add, whatever -march the environment asks for; -g0 and -s: no debug info.
 CFLAGS = "-g0 -fno-builtin -ffp-contract=off"
 
+
+def cflags() -> str:
+    """The interpreter's own CFLAGS (-O3 -fwrapv -DNDEBUG ...) followed by ours. Both in $CFLAGS:
+    setuptools' distutils (80.x) replaces the interpreter's flags by $CFLAGS instead of adding to
+    them, which compiled the core without optimisation (2.8x slower, found by measurement)."""
+    return f"{sysconfig.get_config_var('CFLAGS') or ''} {CFLAGS}".strip()
+
 BUILD_SCRIPT = r'''
 import sys
 from setuptools import setup
@@ -121,7 +128,7 @@ def build(cache=None) -> Path | None:
         shutil.copytree(_core_dir(), work / "core", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         (work / "setup_core.py").write_text(BUILD_SCRIPT)
         try:
-            env = dict(os.environ, CFLAGS=CFLAGS, LDFLAGS="-s")
+            env = dict(os.environ, CFLAGS=cflags(), LDFLAGS="-s")
             p = subprocess.run([sys.executable, "setup_core.py", ",".join(COMPILED)], cwd=work, env=env,
                                capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.TimeoutExpired) as e:
@@ -137,7 +144,7 @@ def build(cache=None) -> Path | None:
         shutil.copytree(_core_dir(), out, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
         for f in built:
             shutil.copy2(f, out / f.name)
-        (out / OK_FILE).write_text(f"{k}\n")
+        (out / OK_FILE).write_text(f"{k}\ncflags={cflags()}\n")
         try:
             out.rename(dest)
         except OSError:                    # built meanwhile by another process

@@ -57,6 +57,15 @@ def test_the_hot_modules_are_extension_modules(cores):
         assert not getattr(fast, name).__file__.endswith(".py"), name
 
 
+def test_compiled_with_optimisation_and_without_rewritten_arithmetic():
+    """The flags the build used (recorded beside it): the interpreter's -O level kept (setuptools
+    replaces it by $CFLAGS otherwise), no builtin pow/x*x rewrite, no fused multiply-add."""
+    rec = (compiled_core.build() / compiled_core.OK_FILE).read_text()
+    flags = rec.split("cflags=", 1)[1].split()
+    assert any(f in ("-O2", "-O3") for f in flags) and "-O0" not in flags
+    assert "-fno-builtin" in flags and "-ffp-contract=off" in flags
+
+
 @pytest.mark.parametrize("name", ["norm2", "shadow", "principal_angle", "dcm", "relative", "G_times",
                                   "Ginv_times", "Gdot_times"])
 def test_mrp_functions_bit_identical(cores, name):
