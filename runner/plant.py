@@ -5,10 +5,12 @@ network's coordination rows in, the torque into the dynamics) and ``advance(t, h
 ``sliding`` a plant exposes ``x`` (per satellite [sigma_BN(3), omega_BN_B(3)]) and ``ref``
 ([sigma_RN(3), omega_RN_R(3), omega_dot_RN_R(3)]); after ``actuate`` it exposes ``out``, per
 satellite the controller's outputs in the order of ``swarm_fmu.wiring.CTL_OUT``; read them
-with the names below, never with bare indices.
+with the names below, never with bare indices. Each is a sequence of per-satellite rows
+(lists or tuples, by engine): read them, never change them in place.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 #: fields of a satellite's row in plant.out (swarm_fmu.wiring.CTL_OUT order)
@@ -24,11 +26,11 @@ OMEGA = slice(3, 6)
 
 class Plant(Protocol):
     engine: str
-    x: list
-    ref: list
-    out: list
+    x: Sequence
+    ref: Sequence
+    out: Sequence
 
-    def sliding(self, t: float) -> list: ...
+    def sliding(self, t: float) -> Sequence: ...
     def actuate(self, coordination) -> None: ...
     def advance(self, t: float, h: float) -> None: ...
     def close(self) -> None: ...
