@@ -10,7 +10,10 @@ assertion). Then, interleaved and repeated (medians):
     (benchmarks/bench_fmi_floor.py);
   * ring (scenarios/ring-64.yaml, satellites.generate.count = N), FMU engine, the master loop
     with the sinks swarm-run uses, wall per simulated second, N = 4, 64, 256;
-  * the MCAP share: the paper's master loop (FMU engine) with and without the MCAP sink.
+  * the MCAP share: the paper's master loop (FMU engine) with and without the MCAP sink;
+  * ring N = 256 with --processes 2 against 1 (bench_processes.py);
+  * peak RSS of the direct engine at t_end 100 and 1000 s (bench_memory.py);
+  * Basilisk's two loops (bench_basilisk.py), in the whole-process round, where bsk is installed.
 
 Run: .venv/bin/python benchmarks/bench_vs_monolith.py [--repeats 3] [--quick]
 """
@@ -28,7 +31,10 @@ ROOT = HERE.parent
 PAPER = ROOT / "scenarios" / "paper.yaml"
 sys.path.insert(0, str(HERE))
 
+import bench_basilisk  # noqa: E402
 import bench_fmi_floor  # noqa: E402
+import bench_memory  # noqa: E402
+import bench_processes  # noqa: E402
 import bench_scaling  # noqa: E402
 import monolith  # noqa: E402
 
@@ -66,6 +72,13 @@ def whole_process(repeats, tmp):
     cmds = {"fmu": run + ["-o", str(Path(tmp) / "f.mcap")],
             "direct": run + ["--engine", "direct", "-o", str(Path(tmp) / "d.mcap")],
             "monolith": [sys.executable, str(HERE / "monolith.py"), str(PAPER)]}
+    try:                                                      # the peer, where it is installed
+        import Basilisk  # noqa: F401
+        basilisk = str(HERE / "bench_basilisk.py")
+        cmds["bsk_cpp"] = [sys.executable, basilisk, "--case", "cpp"]
+        cmds["bsk_python"] = [sys.executable, basilisk, "--case", "python"]
+    except ImportError:
+        pass
     wall(cmds["fmu"])                                         # warm-up: FMU build check, caches
     got = {k: [] for k in cmds}
     for _ in range(repeats):                                  # interleaved
@@ -125,6 +138,20 @@ def ring(repeats, tmp, sizes):
     return {n: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for n, rs in got.items()}
 
 
+def memory_flat(tmp, t_ends=(100.0, 1000.0)):
+    """Peak RSS (MB) of `swarm-run paper.yaml --engine direct` (log_every 1000) per t_end."""
+    return {t: bench_memory.run_peak_rss(t, Path(tmp) / f"m{t:g}.mcap")[0] for t in t_ends}
+
+
+def processes(repeats, tmp, n=256, t_end=1.0):
+    """Ring N, FMU engine with the sinks, wall per simulated second: P = 1 and P = 2 interleaved."""
+    got = {1: [], 2: []}
+    for _ in range(repeats):
+        for p in got:
+            got[p].append(bench_processes.one(n, p, t_end, tmp)["loop"])
+    return {p: statistics.median(v) for p, v in got.items()}
+
+
 def row(what, now, target, ok):
     print(f"| {what} | {now} | {target} | {'PASS' if ok else 'FAIL'} |")
 
@@ -151,6 +178,8 @@ def main(argv=None):
         fl = bench_fmi_floor.measure(R)
         rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
         log_on, log_off, log_cpu = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        mem = memory_flat(tmp)
+        pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
     load1 = os.getloadavg()
     print(f"medians of {R}, interleaved; load average (1 min) {load0[0]:.1f} before, {load1[0]:.1f} after, "
           f"on {os.cpu_count()} cores")
@@ -176,6 +205,19 @@ def main(argv=None):
         f"end table {p['table']:.2f} s)",
         "<= 70x (linear is 64x)", r256 <= 70)
     row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", "<= 17x", r64 <= 17)
+    row("ring N = 256, FMU engine, `--processes 2` vs 1 (wall per simulated second)",
+        f"{pp[2]:.2f} vs {pp[1]:.2f} s = {pp[1] / pp[2]:.2f}x faster", ">= 1.6x", pp[1] / pp[2] >= 1.6)
+    (t0, m0), (t1, m1) = mem.items()
+    row(f"peak memory, paper.yaml direct, t_end {t0:g} -> {t1:g} s (log_every 1000)",
+        f"{m0:.0f} MB -> {m1:.0f} MB (10^7 steps: `bench_memory.py --1e7`)", "flat, <= 150 MB", max(m0, m1) <= 150)
+    if "bsk_python" in wp:
+        row("swarm-run (FMU engine) vs Basilisk with a Python controller (4 hubs, 100 s, whole process)",
+            f"{wp['fmu']:.2f} s vs {wp['bsk_python']:.2f} s = {wp['fmu'] / wp['bsk_python']:.2f}x", "< 1x",
+            wp["fmu"] < wp["bsk_python"])
+        row("`--engine direct` vs Basilisk's all-C++ loop", f"{wp['direct']:.2f} s vs {wp['bsk_cpp']:.2f} s = "
+            f"{wp['direct'] / wp['bsk_cpp']:.2f}x", "< 1x", wp["direct"] < wp["bsk_cpp"])
+    else:
+        print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1`) | | |")
     share = (log_on - log_off) / log_on
     row("MCAP logging share of the run (paper, FMU engine, master loop)",
         f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink; CPU time in the sink "

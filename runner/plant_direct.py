@@ -46,27 +46,29 @@ class DirectPlant:
         self.t = 0.0
 
     def sliding(self, t):
-        control = self._control
         self.t = t
-        m, tr_t = self.motion, self.t_ref
+        m, tr_t, sd, state = self.motion, self.t_ref, self.sigma_d, self.state
         wd, wdd = m.omega(tr_t), m.omega_dot(tr_t)
-        self.ref = list(self.sigma_d) + list(wd) + list(wdd)
-        self.x = [list(s) + list(w) for s, w in self.state]
-        self.tracks = [control.tracking(p, s, w, self.sigma_d, wd, wdd) for p, (s, w) in zip(self.params, self.state)]
-        return [list(tr.s) for tr in self.tracks]
+        self.ref = sd + wd + wdd                       # tuples throughout: rows the sinks only read
+        self.x = [s + w for s, w in state]
+        tracking = self._control.tracking
+        self.tracks = tracks = [tracking(p, s, w, sd, wd, wdd) for p, (s, w) in zip(self.params, state)]
+        return [tr.s for tr in tracks]
 
     def actuate(self, coordination):
-        control, actuator = self._control, self._actuator
-        self.out = []
+        torque = self._control.torque
+        out = []
         for p, tr, c in zip(self.params, self.tracks, coordination):
-            u_cmd, u = control.torque(p, tr, c[0], (c[1], c[2], c[3]), c[4])
-            self.out.append(list(u_cmd) + list(u) + list(tr.sigma_e) + list(tr.omega_e) + [tr.theta_deg])
-        if not self.any_actuator:
-            return
-        for o, act in zip(self.out, self.actuators):   # what SatelliteDynamics outputs and applies
-            if act is not None:
-                fail, stuck, b, _ = act
-                o[TORQUE] = actuator.applied(o[TORQUE], self.t, fail, stuck, b)
+            u_cmd, u = torque(p, tr, c[0], (c[1], c[2], c[3]), c[4])
+            out.append(u_cmd + u + tr.sigma_e + tr.omega_e + (tr.theta_deg,))
+        if self.any_actuator:
+            applied = self._actuator.applied
+            for i, act in enumerate(self.actuators):   # what SatelliteDynamics outputs and applies
+                if act is not None:
+                    fail, stuck, b, _ = act
+                    o = out[i]
+                    out[i] = o[:3] + applied(o[TORQUE], self.t, fail, stuck, b) + o[6:]
+        self.out = out
 
     def advance(self, t, h):
         reference, rigid_body = self._reference, self._rigid_body
