@@ -62,19 +62,32 @@ def swarm_run() -> str:
     return str(exe) if exe.exists() else "swarm-run"
 
 
+#: Forks and execs its arguments and prints the child's peak RSS (kB) and exit code. Linux counts
+#: in a child's ru_maxrss the memory of the process it was forked from (kept across exec), so a
+#: child of a big benchmark process would report the benchmark's size: the child is forked from
+#: this small process instead.
+_MEASURE = """
+import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execvp(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss, os.waitstatus_to_exitcode(status))
+"""
+
+
 def run_peak_rss(t_end: float, out: Path) -> tuple[float, float, int]:
     """(peak RSS MB, wall s, exit code) of one direct-engine run."""
     cmd = [swarm_run(), str(SCENARIO), "--engine", "direct", "-q", "--set", f"simulation.t_end={t_end}",
            "--set", "simulation.log_every=1000", "-o", str(out)]
     t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(p.pid, 0)
+    p = subprocess.run([sys.executable, "-c", _MEASURE, *cmd], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True)
     wall = time.perf_counter() - t0
-    p.returncode = os.waitstatus_to_exitcode(status)
-    err = p.stderr.read().decode(errors="replace").strip()
-    if p.returncode != 0:
-        print(f"  swarm-run exited {p.returncode}: {err[-500:]}")
-    return usage.ru_maxrss / 1024.0, wall, p.returncode    # ru_maxrss: kB on Linux
+    maxrss_kb, code = (int(x) for x in p.stdout.split()[-2:])
+    if code != 0:
+        print(f"  swarm-run exited {code}: {p.stderr.strip()[-500:]}")
+    return maxrss_kb / 1024.0, wall, code    # ru_maxrss: kB on Linux
 
 
 def network_alone(t_end: float, block: int | None = None, traced: bool = True):
