@@ -19,7 +19,6 @@ target (<= 150 MB at any t_end). Beside it, per t_end:
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tempfile

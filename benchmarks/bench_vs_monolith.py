@@ -31,7 +31,6 @@ ROOT = HERE.parent
 PAPER = ROOT / "scenarios" / "paper.yaml"
 sys.path.insert(0, str(HERE))
 
-import bench_basilisk  # noqa: E402
 import bench_fmi_floor  # noqa: E402
 import bench_memory  # noqa: E402
 import bench_processes  # noqa: E402
