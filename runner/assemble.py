@@ -21,7 +21,7 @@ from swarm_fmu.mcaplog.writer import McapWriteError
 from swarm_fmu.network.make import make_network
 from swarm_fmu.wiring.check import FmuInterfaceError
 
-from .fmi import FmuError
+from .fmu_error import FmuError
 from .master import Progress, run
 from .signals import Interrupted
 from .plant import Plant

@@ -9,7 +9,7 @@ of FMI. It runs the core the FMUs run: the compiled one where it could be built
 from swarm_fmu.scenario.faults import fail_time_parameter
 from swarm_fmu_fmus import compiled_core
 
-from .fmi import FmuError
+from .fmu_error import FmuError
 from .plant import TORQUE
 
 

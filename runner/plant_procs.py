@@ -48,7 +48,7 @@ import types
 from swarm_fmu.wiring import COORD, CTL_OUT, DYN_OUT, REF_OUT, SLIDING
 from swarm_fmu.wiring.check import FmuInterfaceError
 
-from .fmi import FmuError
+from .fmu_error import FmuError
 
 #: the smallest swarm at which 2 processes beat 1 on the ring
 #: (benchmarks/bench_processes.py on 2 cores: 1.5x at N = 128 and 256 with the load average below 1,
