@@ -122,6 +122,14 @@ def build(cache=None) -> Path | None:
     dest = Path(cache or cache_root()) / "core" / k
     if (dest / OK_FILE).is_file():
         return dest
+    try:
+        return _compile(dest, k)
+    except OSError as e:                   # e.g. a cache folder that cannot be written
+        _notice(f"compiling the core failed ({e})")
+        return None
+
+
+def _compile(dest: Path, k: str) -> Path | None:
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".core_build_", dir=dest.parent) as tmp:
         work = Path(tmp) / "src"

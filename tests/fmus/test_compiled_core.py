@@ -192,3 +192,11 @@ def test_no_compiler_means_the_pure_core_and_one_notice(monkeypatch, capsys, tmp
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiling the core failed" in err and "pure-Python core" in err
     assert not (tmp_path / "core" / compiled_core.key()).exists()
+
+
+def test_a_cache_that_cannot_be_written_means_the_pure_core(monkeypatch, capsys, tmp_path):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setattr(compiled_core, "_notified", False)
+    assert compiled_core.build(cache=blocked / "cache") is None
+    assert "pure-Python core" in capsys.readouterr().err
