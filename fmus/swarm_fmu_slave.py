@@ -79,6 +79,7 @@ same values), do_step or step no fast doSteps. Without a loader (built without a
 build's own instantiation, a slave made in-process) nothing registers and every call goes
 through pythonfmu as before.
 """
+import json
 import math
 import os
 import traceback
@@ -157,6 +158,48 @@ def _register(slave):
             _loaders.setdefault(lib._handle, lib)
             return True
     return False
+
+
+def _like(v, ref):
+    """v (from a host's FMU state) has the shape of ref (this instance's own state)."""
+    if ref is None or isinstance(ref, str):
+        return v is None or isinstance(v, str)
+    if isinstance(ref, bool):
+        return isinstance(v, bool)
+    if isinstance(ref, (int, float)):
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    if isinstance(ref, (list, tuple)):
+        if not isinstance(v, (list, tuple)):
+            return False
+        if len(v) == len(ref):
+            return all(_like(a, b) for a, b in zip(v, ref))
+        return not ref or all(_like(a, ref[0]) for a in v)
+    if isinstance(ref, dict):
+        return isinstance(v, dict)
+    return True
+
+
+def _state_problem(state, mine, n):
+    """Why `state` cannot be a state of the instance whose own state is `mine` (n Reals), or None."""
+    if not isinstance(state, dict):
+        return f"a {type(state).__name__}, not a dict"
+    missing = [k for k in mine if k not in state]
+    if missing:
+        return f"it has no {', '.join(missing[:3])}"
+    r = state["r"]
+    if not isinstance(r, list) or len(r) != n:
+        return f"its r holds {len(r) if isinstance(r, list) else type(r).__name__} values, this FMU {n}"
+    if not all(x is None or (isinstance(x, (int, float)) and not isinstance(x, bool)) for x in r):
+        return "its r holds values that are not numbers"
+    stale = state["stale"]
+    if not (isinstance(stale, int) and not isinstance(stale, bool) and 0 <= stale <= FAST_BITS):
+        return f"stale = {stale!r}"
+    if state["fmi_state"] not in STATES:
+        return f"fmi_state = {state['fmi_state']!r}"
+    bad = [k for k in mine if k not in ("r", "stale", "fmi_state") and not _like(state[k], mine[k])]
+    if bad:
+        return f"{', '.join(bad[:3])}: not of this FMU's shape"
+    return None
 
 
 def _declared(cls, flag, *methods):
@@ -364,6 +407,8 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
         pure = cls.do_step is SwarmSlave.do_step and _declared(cls, "pure_step", "step", "refresh")
         self._fast_mode = FAST_GET | FAST_SET | (FAST_STEP if pure else 0)
         self._enter(self.state)
+        # pythonfmu calls these by name on the instance: the guarded versions (never raise)
+        self._get_fmu_state, self._set_fmu_state = self._guarded_get_state, self._guarded_set_state
         try:
             self.shared = _register(self)
         except Exception:            # no ctypes, no loader: every call goes through pythonfmu
@@ -384,7 +429,12 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
             except IndexError:       # a value reference beyond the last variable
                 return self._get_refused(vrs)
             if need & stale:
-                failed = self.refresh(vrs, need & stale)
+                try:
+                    failed = self.refresh(vrs, need & stale)
+                except Exception:    # never let an exception reach pythonfmu (fmi2Fatal)
+                    self._refuse("fmi2GetReal", f"{self._names(vrs)}: computing failed: "
+                                                f"{traceback.format_exc(limit=3)}")
+                    return [math.nan] * len(vrs)
                 if failed is not None:
                     return failed
         r = self.r
@@ -431,7 +481,11 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
             bits |= up[vr]
         if bits:
             self._ctl[STALE] |= bits
-        self.inputs_set(vrs)
+        try:
+            self.inputs_set(vrs)
+        except Exception:            # never let an exception reach pythonfmu (fmi2Fatal)
+            self._refuse("fmi2SetReal", f"{self._names(vrs)}: computing the outputs failed: "
+                                        f"{traceback.format_exc(limit=3)}")
 
     def inputs_set(self, vrs):
         """Called after values were stored by fmi2SetReal, through pythonfmu only (a subclass that
@@ -575,6 +629,52 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
         self._enter(TERMINATED)
 
     # ---- whole-state save/restore ------------------------------------------------------------
+    # pythonfmu 0.7.0 turns any exception of these into fmi2Fatal after releasing the Python
+    # instance, and passes whatever object the host hands it (a state of another instance, of
+    # another FMU, one deserialized from any bytes): each is checked, none raises. A state that
+    # is not one of this FMU is refused (fmi2Error) and changes nothing; bytes that are no state
+    # deserialize to None, which the loader refuses (fmi2Error) and frees.
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        try:
+            return json.dumps(state).encode("utf-8")
+        except Exception:            # not a state of ours: deserializes to None (refused)
+            return b"null"
+
+    @staticmethod
+    def _fmu_state_from_bytes(data):
+        try:
+            state = json.loads(bytes(data).decode("utf-8"))
+        except Exception:            # RecursionError too
+            return None
+        return state if isinstance(state, dict) else None
+
+    def _guarded_get_state(self):
+        try:
+            return type(self)._get_fmu_state(self)
+        except Exception:
+            self._refuse("fmi2GetFMUstate", f"failed: {traceback.format_exc(limit=3)}")
+            return None
+
+    def _guarded_set_state(self, state):
+        function = "fmi2SetFMUstate"
+        try:
+            mine = type(self)._get_fmu_state(self)
+            problem = _state_problem(state, mine, len(self.r))
+        except Exception:
+            problem = f"cannot be checked: {traceback.format_exc(limit=3)}"
+        if problem:
+            return self._refuse(function, f"not a state of this FMU: {problem}")
+        try:
+            type(self)._set_fmu_state(self, state)
+        except Exception:            # put back what was there, then refuse
+            why = traceback.format_exc(limit=3)
+            try:
+                type(self)._set_fmu_state(self, mine)
+            except Exception:
+                pass
+            self._refuse(function, f"restoring the state failed: {why}")
+
     def _get_fmu_state(self):
         reals = self._reals
         state = {"r": [x if vr in reals else None for vr, x in enumerate(self.r)], "stale": self._ctl[STALE],

@@ -62,6 +62,14 @@
  * A get/set whose value or value-reference array is NULL while n > 0 is refused here with fmi2Error
  * and one message (pythonfmu's binary would dereference it).
  *
+ * What else pythonfmu's binary cannot take (found by tests/fmus/fmi_call_fuzz.py), refused here
+ * with fmi2Error and one message: a NULL or non-UTF-8 instanceName (a NULL fmuResourceLocation
+ * becomes this FMU's resources folder), a NULL or non-UTF-8 string in fmi2SetString, NULL state
+ * or out pointers, a serialization buffer shorter than the state (a longer one gets only the
+ * state's bytes), a state the slave answered None for (bytes that are no state of it). After any
+ * fmi2Fatal pythonfmu's component holds released Python objects: the instance is dead, every call
+ * returns fmi2Fatal without reaching pythonfmu, and fmi2FreeInstance frees only this record.
+ *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
  *   cc -shared -fPIC -O2 -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11 -Wl,-z,nodelete
  *      -o <model>.so swarm_fmu_loader.c -ldl -lpthread
@@ -70,6 +78,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <limits.h>
+#include <stddef.h>
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -385,6 +394,7 @@ typedef struct {
     double *fast_r;                       /* the slave's Reals by value reference (NULL: no fast path) */
     uint32_t *fast_ctl;                   /* its header and per-vr flags (see the top of this file) */
     uint32_t fast_n;                      /* value references 0 .. fast_n - 1 */
+    int dead;                             /* a call returned fmi2Fatal: pythonfmu released the Python instance */
     unsigned long long count[STAT_N];     /* calls served here / forwarded, by kind */
 } Inst;
 
@@ -474,6 +484,42 @@ static inline Inst *inst(fmi2Component c)
     return (r && r->magic == INST_MAGIC) ? r : NULL;
 }
 
+/* Strict UTF-8, as Python decodes it (no overlong forms, no surrogates, at most U+10FFFF):
+ * pythonfmu builds a str from every string a host passes, and a failure there is fatal. */
+static int utf8_ok(const char *str)
+{
+    const unsigned char *p = (const unsigned char *)str;
+    while (*p) {
+        unsigned c = *p, n, min, cp;
+        if (c < 0x80) { p++; continue; }
+        if (c >= 0xc2 && c <= 0xdf) { n = 1; cp = c & 0x1f; min = 0x80; }
+        else if (c >= 0xe0 && c <= 0xef) { n = 2; cp = c & 0x0f; min = 0x800; }
+        else if (c >= 0xf0 && c <= 0xf4) { n = 3; cp = c & 0x07; min = 0x10000; }
+        else return 0;
+        for (unsigned i = 1; i <= n; i++) {
+            if ((p[i] & 0xc0) != 0x80)
+                return 0;
+            cp = (cp << 6) | (p[i] & 0x3f);
+        }
+        if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff))
+            return 0;
+        p += n + 1;
+    }
+    return 1;
+}
+
+/* Python's None (the slave's answer for bytes or a state that is not one of its states). */
+static void *py_none(void)
+{
+    static void *none;
+    if (!none)
+        none = dlsym(RTLD_DEFAULT, "_Py_NoneStruct");
+    return none;
+}
+
+static fmi2Status done(Inst *r, fmi2Status st);
+static fmi2Status gone(Inst *r, const char *fn);
+
 /* ---- FMI 2.0 ---------------------------------------------------------------------------- */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -494,6 +540,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!ok) {
         say(functions, instanceName, failure);
         return NULL;
+    }
+    if (!instanceName || !utf8_ok(instanceName)) {     /* pythonfmu: std::string(NULL) aborts, a bad name is fatal */
+        say(functions, instanceName && utf8_ok(instanceName) ? instanceName : "?",
+            "swarm-fmu: fmi2Instantiate: instanceName must be a UTF-8 string (FMI 2.0), got NULL or invalid UTF-8");
+        return NULL;
+    }
+    char own_uri[PATH_MAX + 16];
+    if (!fmuResourceLocation) {           /* pythonfmu would abort (std::string(NULL)): our own resources folder */
+        char dir[PATH_MAX];
+        if (!self_dir(dir, sizeof dir)) {
+            say(functions, instanceName, "swarm-fmu: fmi2Instantiate: fmuResourceLocation is NULL");
+            return NULL;
+        }
+        snprintf(own_uri, sizeof own_uri, "file://%s/../../resources", dir);
+        fmuResourceLocation = own_uri;
     }
     Inst *r = calloc(1, sizeof *r);
     if (!r) {
@@ -529,6 +590,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     {                                                           \
         Inst *r = inst(c);                                      \
         if (!r || !inner.fn) return fmi2Error;                  \
+        if (r->dead) return gone(r, "fmi2" #fn);                \
         r->worst = fmi2OK;                                      \
         fmi2Status st_ = inner.fn args;                         \
         return done(r, st_);                                    \
@@ -540,9 +602,22 @@ static fmi2Status done(Inst *r, fmi2Status st)
 {
     if (r->worst > st)
         st = r->worst;
-    if (st >= fmi2Fatal)
+    if (st >= fmi2Fatal) {
         fast_off(r);
+        r->dead = 1;                      /* pythonfmu released its Python objects: never call it again */
+    }
     return st;
+}
+
+/* A call on an instance after fmi2Fatal: pythonfmu's component holds released Python objects
+ * (its exception handler dropped them), so nothing is forwarded; fmi2Fatal again, one message. */
+static fmi2Status gone(Inst *r, const char *fn)
+{
+    char msg[200];
+    snprintf(msg, sizeof msg, "%s: %s: the instance failed with fmi2Fatal before; only fmi2FreeInstance is possible",
+             r->name ? r->name : "?", fn);
+    relay(r, r->name ? r->name : "?", fmi2Fatal, "logStatusFatal", msg);
+    return fmi2Fatal;
 }
 
 void fmi2FreeInstance(fmi2Component c)
@@ -551,7 +626,8 @@ void fmi2FreeInstance(fmi2Component c)
     if (!r)
         return;
     fast_off(r);                          /* pythonfmu drops the Python instance and its buffer */
-    inner.FreeInstance(r->inner);
+    if (!r->dead)                         /* else its destructor would release the Python objects again */
+        inner.FreeInstance(r->inner);
     r->magic = 0;
     free_cats(r);
     free(r->name);
@@ -603,6 +679,8 @@ fmi2Status fmi2Reset(fmi2Component c)
     Inst *r = inst(c);
     if (!r || !inner.Reset)
         return fmi2Error;
+    if (r->dead)
+        return gone(r, "fmi2Reset");
     fast_off(r);
     r->worst = fmi2OK;
     registering = r;
@@ -649,6 +727,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         }
     }
     r->count[STAT_GET_FWD]++;
+    if (r->dead)
+        return gone(r, "fmi2GetReal");
     r->worst = fmi2OK;
     return done(r, inner.GetReal(r->inner, vr, n, v));
 }
@@ -681,6 +761,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         }
     }
     r->count[STAT_SET_FWD]++;
+    if (r->dead)
+        return gone(r, "fmi2SetReal");
     r->worst = fmi2OK;
     return done(r, inner.SetReal(r->inner, vr, n, v));
 }
@@ -697,6 +779,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
         return fmi2OK;
     }
     r->count[STAT_STEP_FWD]++;
+    if (r->dead)
+        return gone(r, "fmi2DoStep");
     r->worst = fmi2OK;
     return done(r, inner.DoStep(r->inner, t, h, noSetPrior));
 }
@@ -721,21 +805,149 @@ int swarm_fmu_loader_stats(fmi2Component c, unsigned long long counts[STAT_N])
         Inst *r = inst(c);                                                                  \
         if (!r || !inner.fn) return fmi2Error;                                              \
         if (null_arrays(r, "fmi2" #fn, n, vr, v)) return fmi2Error;                         \
+        if (r->dead) return gone(r, "fmi2" #fn);                                            \
+        if (!strings_ok(r, "fmi2" #fn, n, (const void *)v, STRINGS_##fn)) return fmi2Error;  \
         r->worst = fmi2OK;                                                                  \
         return done(r, inner.fn(r->inner, vr, n, v));                                       \
     }
+enum { STRINGS_GetInteger = 0, STRINGS_GetBoolean = 0, STRINGS_GetString = 0, STRINGS_SetInteger = 0, STRINGS_SetBoolean = 0,
+       STRINGS_SetString = 1 };
+
+/* fmi2SetString: every string non-NULL and UTF-8 (pythonfmu's str of one that is not is fatal). */
+static int strings_ok(Inst *r, const char *fn, size_t n, const void *values, int strings)
+{
+    if (!strings)
+        return 1;
+    const fmi2String *v = (const fmi2String *)values;
+    for (size_t i = 0; i < n; i++)
+        if (!v[i] || !utf8_ok(v[i])) {
+            char msg[200];
+            snprintf(msg, sizeof msg, "%s: %s: value %zu is %s: FMI 2.0 strings are UTF-8", r->name ? r->name : "?", fn,
+                     i + 1, v[i] ? "not valid UTF-8" : "NULL");
+            relay(r, r->name ? r->name : "?", fmi2Error, "logStatusError", msg);
+            return 0;
+        }
+    return 1;
+}
+
 FWD_ARRAYS(GetInteger, fmi2Integer)
 FWD_ARRAYS(GetBoolean, fmi2Boolean)
 FWD_ARRAYS(GetString, fmi2String)
 FWD_ARRAYS(SetInteger, const fmi2Integer)
 FWD_ARRAYS(SetBoolean, const fmi2Boolean)
 FWD_ARRAYS(SetString, const fmi2String)
-FWD(GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
-FWD(SetFMUstate, (fmi2Component c, fmi2FMUstate s), (r->inner, s))
-FWD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (r->inner, s))
-FWD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *size), (r->inner, s, size))
-FWD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size), (r->inner, s, b, size))
-FWD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s), (r->inner, b, size, s))
+/* FMU states. pythonfmu's state is the Python object the slave returned; it dereferences every
+ * pointer it gets, and copies `size` bytes out of the serialized state whatever its length. So
+ * NULL pointers are refused here, a buffer shorter than fmi2SerializedFMUstateSize is refused and
+ * only the state's own bytes are copied into a longer one, a state that is None (what the slave
+ * returns for bytes that are no state of it, or a failed get) is freed and refused, and a freed
+ * state is set to NULL (FMI 2.0). */
+static fmi2Status refuse(Inst *r, const char *fn, const char *why)
+{
+    char msg[200];
+    snprintf(msg, sizeof msg, "%s: %s: %s", r->name ? r->name : "?", fn, why);
+    relay(r, r->name ? r->name : "?", fmi2Error, "logStatusError", msg);
+    return fmi2Error;
+}
+
+#define STATE_CALL(fn)                                          \
+    Inst *r = inst(c);                                          \
+    if (!r || !inner.fn) return fmi2Error;                      \
+    if (r->dead) return gone(r, "fmi2" #fn);
+
+/* a state the slave answered None: free it, refuse */
+static fmi2Status none_state(Inst *r, const char *fn, fmi2FMUstate *s, fmi2Status st, const char *why)
+{
+    if (st <= fmi2Warning && *s && *s == py_none()) {
+        inner.FreeFMUstate(r->inner, s);
+        *s = NULL;
+        refuse(r, fn, why);
+        return fmi2Error;
+    }
+    return st;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    STATE_CALL(GetFMUstate)
+    if (!s)
+        return refuse(r, "fmi2GetFMUstate", "FMUstate is NULL");
+    r->worst = fmi2OK;
+    fmi2Status st = done(r, inner.GetFMUstate(r->inner, s));
+    return r->dead ? st : none_state(r, "fmi2GetFMUstate", s, st, "the state could not be taken");
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    STATE_CALL(SetFMUstate)
+    if (!s)
+        return refuse(r, "fmi2SetFMUstate", "FMUstate is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.SetFMUstate(r->inner, s));
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    STATE_CALL(FreeFMUstate)
+    if (!s)
+        return refuse(r, "fmi2FreeFMUstate", "the FMUstate pointer is NULL");
+    if (!*s)
+        return fmi2OK;                    /* FMI 2.0: nothing to free */
+    r->worst = fmi2OK;
+    fmi2Status st = done(r, inner.FreeFMUstate(r->inner, s));
+    if (st <= fmi2Warning)
+        *s = NULL;
+    return st;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+{
+    STATE_CALL(SerializedFMUstateSize)
+    if (!s || !size)
+        return refuse(r, "fmi2SerializedFMUstateSize", s ? "size is NULL" : "FMUstate is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.SerializedFMUstateSize(r->inner, s, size));
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size)
+{
+    STATE_CALL(SerializeFMUstate)
+    if (!s || (!b && size > 0))
+        return refuse(r, "fmi2SerializeFMUstate", s ? "the byte array is NULL" : "FMUstate is NULL");
+    size_t need = 0;
+    r->worst = fmi2OK;
+    fmi2Status st = done(r, inner.SerializedFMUstateSize(r->inner, s, &need));
+    if (st > fmi2Warning)
+        return st;
+    if (size < need) {
+        char why[120];
+        snprintf(why, sizeof why, "size = %zu but the serialized state has %zu bytes (fmi2SerializedFMUstateSize)",
+                 size, need);
+        return refuse(r, "fmi2SerializeFMUstate", why);
+    }
+    if (need == 0)
+        return st;
+    r->worst = fmi2OK;
+    return done(r, inner.SerializeFMUstate(r->inner, s, b, need));
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t size, fmi2FMUstate *s)
+{
+    STATE_CALL(DeSerializeFMUstate)
+    if (!s || (!b && size > 0))
+        return refuse(r, "fmi2DeSerializeFMUstate", s ? "the byte array is NULL" : "FMUstate is NULL");
+    if (size > (size_t)PTRDIFF_MAX)
+        return refuse(r, "fmi2DeSerializeFMUstate", "size is too large");
+    fmi2FMUstate got = NULL;
+    r->worst = fmi2OK;
+    fmi2Status st = done(r, inner.DeSerializeFMUstate(r->inner, b ? b : "", size, &got));
+    if (r->dead)
+        return st;
+    st = none_state(r, "fmi2DeSerializeFMUstate", &got, st, "the bytes are not a serialized state of this FMU");
+    if (st <= fmi2Warning)
+        *s = got;
+    return st;
+}
 FWD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
                                size_t nz, const fmi2Real dv[], fmi2Real dz[]), (r->inner, u, nu, z, nz, dv, dz))
 FWD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
@@ -743,8 +955,43 @@ FWD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], si
 FWD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
                                fmi2Real v[]), (r->inner, vr, n, order, v))
 FWD(CancelStep, (fmi2Component c), (r->inner))
-FWD(GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (r->inner, k, v))
-FWD(GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (r->inner, k, v))
-FWD(GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (r->inner, k, v))
-FWD(GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (r->inner, k, v))
-FWD(GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (r->inner, k, v))
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
+{
+    STATE_CALL(GetStatus)
+    if (!v)
+        return refuse(r, "fmi2GetStatus", "value is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.GetStatus(r->inner, k, v));
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
+{
+    STATE_CALL(GetRealStatus)
+    if (!v)
+        return refuse(r, "fmi2GetRealStatus", "value is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.GetRealStatus(r->inner, k, v));
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v)
+{
+    STATE_CALL(GetIntegerStatus)
+    if (!v)
+        return refuse(r, "fmi2GetIntegerStatus", "value is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.GetIntegerStatus(r->inner, k, v));
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
+{
+    STATE_CALL(GetBooleanStatus)
+    if (!v)
+        return refuse(r, "fmi2GetBooleanStatus", "value is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.GetBooleanStatus(r->inner, k, v));
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v)
+{
+    STATE_CALL(GetStringStatus)
+    if (!v)
+        return refuse(r, "fmi2GetStringStatus", "value is NULL");
+    r->worst = fmi2OK;
+    return done(r, inner.GetStringStatus(r->inner, k, v));
+}
