@@ -24,7 +24,8 @@ its MCAP). Workers ignore SIGINT (a terminal's Ctrl-C reaches them too; the mast
 run at a step boundary and closes them); a worker whose master is gone (its pipe reaches EOF,
 or its parent changes) frees its FMUs and exits.
 
-The transport: a multiprocessing Pipe per worker for the messages (EOF tells either side the
+The transport: a multiprocessing Pipe per worker for the messages (a worker's answers, its
+errors, its FMUs' sources and logs, as JSON: the master unpickles nothing a worker sends; EOF tells either side the
 other is gone; measured 20-60 us a round trip here, semaphores 5-30 us, both small against a
 step of many satellites) and a RawArray of float64 per worker for the data (an unlinked file
 in /dev/shm: nothing named is left behind, even by a killed master). Start method: spawn
@@ -37,6 +38,7 @@ import atexit
 import copyreg
 import dataclasses
 import io
+import json
 import os
 import pickle
 import signal
@@ -174,15 +176,35 @@ def _layout(n: int) -> tuple[int, int, int, int, int]:
     return x, s, o, r, r + _NC * n
 
 
+#: exceptions a worker's setup may raise that reach the caller as the first of these it is an
+#: instance of (rebuilt from its arguments, or its problems); anything else, and any error after
+#: setup, comes back as a RuntimeError naming the worker and the error's text
+_SETUP_ERRORS = (FmuInterfaceError, KeyError, FileNotFoundError, OSError, ValueError, RuntimeError)
+
+
+def _json_args(args) -> list:
+    """An exception's arguments as JSON values: strings, numbers, lists of strings; else str."""
+    out = []
+    for a in args:
+        if isinstance(a, (str, int, float, bool)) or a is None:
+            out.append(a)
+        elif isinstance(a, (list, tuple)) and all(isinstance(x, str) for x in a):
+            out.append(list(a))
+        else:
+            out.append(str(a))
+    return out
+
+
 def _error_payload(stage: str, e: BaseException) -> bytes:
+    """A worker's error as JSON (never pickle: the master reads nothing that could run code)."""
     if isinstance(e, FmuError) and not isinstance(e, WorkerDied):
-        return pickle.dumps((stage, "fmu", (e.instance, e.function, e.status, e.time, list(e.log))))
-    try:
-        blob = pickle.dumps(e)
-        pickle.loads(blob)
-        return pickle.dumps((stage, "exc", blob))
-    except Exception:                  # noqa: BLE001 - an exception that does not pickle
-        return pickle.dumps((stage, "text", f"{type(e).__name__}: {e}"))
+        msg = {"stage": stage, "kind": "fmu", "fmu": [e.instance, e.function, e.status, e.time,
+                                                      [str(x) for x in e.log]]}
+    else:
+        kind = next((c.__name__ for c in _SETUP_ERRORS if isinstance(e, c)), None)
+        args = [[str(p) for p in e.problems]] if isinstance(e, FmuInterfaceError) else _json_args(e.args)
+        msg = {"stage": stage, "kind": "exc", "type": kind, "args": args, "text": repr(e)}
+    return json.dumps(msg).encode()
 
 
 class ProcessPlant:
@@ -256,7 +278,7 @@ class ProcessPlant:
         except BaseException:
             self.close()
             raise
-        self.sources = self._local.sources if self._local is not None else pickle.loads(ready[0])
+        self.sources = self._local.sources if self._local is not None else json.loads(ready[0])
 
     # ---- messages ---------------------------------------------------------------------------------
     def _recv(self, w: int, want: bytes, stage: str, timeout: float | None = None) -> bytes:
@@ -281,15 +303,14 @@ class ProcessPlant:
 
     def _error(self, w, body):
         """The exception a worker reported, tagged with the stage (``_stage``) it happened in."""
-        stage, kind, data = pickle.loads(body)
-        if kind == "fmu":
-            e = FmuError(*data)
-        elif kind == "exc":
-            e = pickle.loads(data)
-            if stage != "setup":
-                e = RuntimeError(f"worker process {w + 1} ({self._names[w]}), {stage}: {e!r}")
+        msg = json.loads(body)
+        stage = msg["stage"]
+        if msg["kind"] == "fmu":
+            e = FmuError(*msg["fmu"])
+        elif stage == "setup" and msg["type"] is not None:
+            e = {c.__name__: c for c in _SETUP_ERRORS}[msg["type"]](*msg["args"])
         else:
-            e = RuntimeError(f"worker process {w + 1} ({self._names[w]}), {stage}: {data}")
+            e = RuntimeError(f"worker process {w + 1} ({self._names[w]}), {stage}: {msg['text']}")
         e._stage = stage
         return e
 
@@ -456,7 +477,7 @@ class ProcessPlant:
             return out
         self._send_all(b"L")
         for w in range(len(self._conns)):
-            for name, lines in pickle.loads(self._recv(w, b"l", "logs")).items():
+            for name, lines in json.loads(self._recv(w, b"l", "logs")).items():
                 out.setdefault(name, lines)
         return out
 
@@ -513,6 +534,8 @@ def _worker(index: int, conn, arr, payload: bytes, parent: int):
     threading.Thread(target=_watch, args=(parent,), daemon=True, name="watch-master").start()
     from .plant_fmu import FmuPlant
     try:
+        # from the master that spawned this process (as multiprocessing's own spawn does with the
+        # arguments); every answer back is JSON
         scenario, paths, wiring = pickle.loads(payload)
         plant = FmuPlant(scenario, paths, wiring)
     except BaseException as e:        # noqa: BLE001 - reported to the master
@@ -528,7 +551,7 @@ def _worker(index: int, conn, arr, payload: bytes, parent: int):
 
     send = conn.send_bytes
     try:
-        send(b"r" + pickle.dumps(plant.sources))
+        send(b"r" + json.dumps(plant.sources).encode())
         while True:
             try:
                 msg = conn.recv_bytes()
@@ -574,7 +597,7 @@ def _worker(index: int, conn, arr, payload: bytes, parent: int):
                     continue
                 send(b"v")
             elif kind == b"L":
-                send(b"l" + pickle.dumps(plant.logs()))
+                send(b"l" + json.dumps(plant.logs()).encode())
             else:                     # b"Q"
                 break
     except (BrokenPipeError, ConnectionResetError):

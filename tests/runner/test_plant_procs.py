@@ -285,3 +285,24 @@ def test_workers_do_not_outlive_a_killed_master(fmu_dir, tmp_path):
     os.kill(p.pid, signal.SIGKILL)
     p.wait(timeout=10)
     assert _gone(kids, timeout=15)
+
+
+def test_worker_errors_come_back_as_json_not_pickle():
+    """What a worker reports is JSON: an FmuError and the setup errors the caller handles are
+    rebuilt as themselves; anything else is a RuntimeError with its text (never unpickled)."""
+    import json
+    from swarm_fmu.wiring.check import FmuInterfaceError
+    from swarm_fmu_runner.fmu_error import FmuError
+    from swarm_fmu_runner.plant_procs import _error_payload
+    plant = ProcessPlant.__new__(ProcessPlant)
+    plant._names = ["sat2..sat3"]
+
+    class Odd(Exception):
+        pass
+    fmu = plant._error(0, _error_payload("actuate", FmuError("sat2.dynamics", "fmi2DoStep", 3, 1.5, ["[error] x"])))
+    assert isinstance(fmu, FmuError) and (fmu.instance, fmu.time, fmu.log) == ("sat2.dynamics", 1.5, ["[error] x"])
+    setup = plant._error(0, _error_payload("setup", FmuInterfaceError(["sat2: no variable torque_B"])))
+    assert type(setup) is FmuInterfaceError and setup.problems == ["sat2: no variable torque_B"]
+    other = plant._error(0, _error_payload("sliding", Odd(object())))
+    assert type(other) is RuntimeError and "worker process 1 (sat2..sat3), sliding: Odd(" in str(other)
+    json.loads(_error_payload("setup", Odd(lambda: 0)))          # always JSON, whatever it carries
