@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import wall
+
 HERE = Path(__file__).resolve().parent
 PAPER = HERE.parent / "scenarios" / "paper.yaml"
 H, T_END = 0.01, 100.0
@@ -105,16 +107,6 @@ def run_case(case: str) -> float:
             sim.ConfigureStopTime(macros.sec2nano(k * H))
             sim.ExecuteSimulation()
     return time.perf_counter() - t0
-
-
-def wall(cmd, tries=2):
-    """Whole-process seconds of cmd (retried once: others edit this working tree concurrently)."""
-    for attempt in range(tries):
-        t0 = time.perf_counter()
-        p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if p.returncode == 0:
-            return time.perf_counter() - t0
-    raise RuntimeError(f"{' '.join(map(str, cmd))} failed (exit {p.returncode}):\n{p.stderr[-2000:]}")
 
 
 def main(argv=None):

@@ -19,6 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import per_call_us
+
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper.yaml"
 
@@ -64,27 +66,10 @@ def floor(repeats=5, n=20000):
         write = inst.real_writer([f"u{i}" for i in range(6)])
         step = inst.stepper()
         vals = [0.1] * 6
-        res = {}
-        for name, fn in (("get", read), ("set", lambda: write(vals)), ("doStep", lambda: step(0.0, 0.01))):
-            samples = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                for _ in range(n):
-                    fn()
-                samples.append((time.perf_counter() - t0) / n * 1e6)
-            res[name] = statistics.median(samples)
+        res = {name: per_call_us(fn, repeats, n) for name, fn in
+               (("get", read), ("set", lambda: write(vals)), ("doStep", lambda: step(0.0, 0.01)))}
         inst.terminate_and_free()
     return res
-
-
-def _timed(fn, repeats, n):
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        samples.append((time.perf_counter() - t0) / n * 1e6)
-    return statistics.median(samples)
 
 
 def ours(repeats=5, n=20000):
@@ -101,20 +86,20 @@ def ours(repeats=5, n=20000):
         ref.setup(0.0)
         ref.exit_initialization()
         read = ref.real_reader([f"{v}[{k}]" for v in ("sigma_RN", "omega_RN_R") for k in (1, 2, 3)])
-        res["get"] = _timed(read, repeats, n)
+        res["get"] = per_call_us(read, repeats, n)
         ref._slave.terminate()                      # Terminated: the loader forwards every get
-        res["get_pythonfmu"] = _timed(read, repeats, n)
+        res["get_pythonfmu"] = per_call_us(read, repeats, n)
         ref._slave.freeInstance()
         ctl = Instance(fmus["AttitudeController"], "ctl")
         ctl.setup(0.0)
         names = ["coord_K", "coord_S[1]", "coord_S[2]", "coord_S[3]", "coord_Phi", "sigma_BN[1]"]
         write, vals = ctl.real_writer(names), [18.0, 0.01, -0.02, 0.03, 0.004, 0.1]
-        res["set_pythonfmu"] = _timed(lambda: write(vals), repeats, n)     # Initialization Mode
+        res["set_pythonfmu"] = per_call_us(lambda: write(vals), repeats, n)     # Initialization Mode
         ctl.exit_initialization()
-        res["set"] = _timed(lambda: write(vals), repeats, n)
+        res["set"] = per_call_us(lambda: write(vals), repeats, n)
         ctl.real_reader(["torque_B[1]"])()          # fresh outputs: doStep has nothing to do
         step = ctl.stepper()
-        res["doStep"] = _timed(lambda: step(0.0, 0.01), repeats, n)
+        res["doStep"] = per_call_us(lambda: step(0.0, 0.01), repeats, n)
         ctl.terminate_and_free()
     return res
 

@@ -30,6 +30,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PAPER = ROOT / "scenarios" / "paper.yaml"
 sys.path.insert(0, str(HERE))
+from _timing import per_call_us  # noqa: E402
 
 BASE = "0e07ccb"          #: the master before issue 15 item 2 (list values, closures per op)
 
@@ -80,15 +81,7 @@ def floor(repeats=5, n=20000):
         read, write, step, vals = inst.real_reader(ys), inst.real_writer(us), inst.stepper(), [0.1] * 6
         cases = {"get": get, "set": put, "doStep": lambda: do(tt, hh, one),
                  "get_list": read, "set_list": lambda: write(vals), "doStep_list": lambda: step(0.0, 0.01)}
-        res = {}
-        for name, fn in cases.items():
-            samples = []
-            for _ in range(repeats):
-                t0 = time.perf_counter()
-                for _ in range(n):
-                    fn()
-                samples.append((time.perf_counter() - t0) / n * 1e6)
-            res[name] = statistics.median(samples)
+        res = {name: per_call_us(fn, repeats, n) for name, fn in cases.items()}
         # the lambda around the raw doStep is not the engine's: take a bare call's cost off
         lam = lambda: None  # noqa: E731
         t0 = time.perf_counter()

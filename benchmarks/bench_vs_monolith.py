@@ -20,7 +20,6 @@ Run: .venv/bin/python benchmarks/bench_vs_monolith.py [--repeats 3] [--quick]
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,6 +30,7 @@ ROOT = HERE.parent
 PAPER = ROOT / "scenarios" / "paper.yaml"
 sys.path.insert(0, str(HERE))
 
+from _timing import wall  # noqa: E402
 import bench_fmi_floor  # noqa: E402
 import bench_memory  # noqa: E402
 import bench_processes  # noqa: E402
@@ -54,16 +54,6 @@ def check_monolith(t_end=5.0, tol=1e-9):
     err = float(np.max(np.abs(np.concatenate([s, w], axis=2) - direct)))
     assert err <= tol, f"monolith and direct engine differ by {err:.3g} over {t_end} s (> {tol:g})"
     return err
-
-
-def wall(cmd, tries=2):
-    """Whole-process seconds of cmd (retried once: others edit this working tree concurrently)."""
-    for attempt in range(tries):
-        t0 = time.perf_counter()
-        p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if p.returncode == 0:
-            return time.perf_counter() - t0
-    raise RuntimeError(f"{' '.join(map(str, cmd))} failed (exit {p.returncode}):\n{p.stderr[-2000:]}")
 
 
 def whole_process(repeats, tmp):
