@@ -293,7 +293,7 @@ def test_worker_errors_come_back_as_json_not_pickle():
     import json
     from swarm_fmu.wiring.check import FmuInterfaceError
     from swarm_fmu_runner.fmu_error import FmuError
-    from swarm_fmu_runner.plant_procs import _error_payload
+    from swarm_fmu_runner.plant_procs_worker import error_payload as _error_payload
     plant = ProcessPlant.__new__(ProcessPlant)
     plant._names = ["sat2..sat3"]
 

@@ -1,0 +1,185 @@
+"""The worker side of plant_procs (``swarm-run --processes P``) and what crosses between the
+master and a worker: the layout of a worker's shared-memory block, the per-step messages, the
+scenario payload (master -> worker only) and the errors (JSON, worker -> master).
+"""
+from __future__ import annotations
+
+import copyreg
+import io
+import json
+import os
+import pickle
+import signal
+import struct
+import threading
+import time
+import types
+
+from swarm_fmu.wiring import COORD, CTL_OUT, DYN_OUT, REF_OUT, SLIDING
+from swarm_fmu.wiring.check import FmuInterfaceError
+
+from .fmu_error import FmuError
+
+_NR, _NX, _NS, _NO, _NC = len(REF_OUT), len(DYN_OUT), len(SLIDING), len(CTL_OUT), len(COORD)
+_STEP = struct.Struct("<dddB")       # t, h, t_next, advance?
+_TIME = struct.Struct("<d")
+
+
+def _proxy(d):
+    return types.MappingProxyType(d)
+
+
+def dumps_payload(obj) -> bytes:
+    """pickle, with the scenario's read-only mappings (MappingProxyType) as plain dicts."""
+    f = io.BytesIO()
+    p = pickle.Pickler(f, protocol=pickle.HIGHEST_PROTOCOL)
+    p.dispatch_table = copyreg.dispatch_table.copy()
+    p.dispatch_table[types.MappingProxyType] = lambda m: (_proxy, (dict(m),))
+    p.dump(obj)
+    return f.getvalue()
+
+
+def layout(n: int) -> tuple[int, int, int, int, int]:
+    """Offsets in a worker's block: ref, x, s, out, the coordination rows; and its size."""
+    x = _NR
+    s = x + _NX * n
+    o = s + _NS * n
+    r = o + _NO * n
+    return x, s, o, r, r + _NC * n
+
+
+#: exceptions a worker's setup may raise that reach the caller as the first of these it is an
+#: instance of (rebuilt from its arguments, or its problems); anything else, and any error after
+#: setup, comes back as a RuntimeError naming the worker and the error's text
+_SETUP_ERRORS = (FmuInterfaceError, KeyError, FileNotFoundError, OSError, ValueError, RuntimeError)
+
+
+def _json_args(args) -> list:
+    """An exception's arguments as JSON values: strings, numbers, lists of strings; else str."""
+    out = []
+    for a in args:
+        if isinstance(a, (str, int, float, bool)) or a is None:
+            out.append(a)
+        elif isinstance(a, (list, tuple)) and all(isinstance(x, str) for x in a):
+            out.append(list(a))
+        else:
+            out.append(str(a))
+    return out
+
+
+def error_payload(stage: str, e: BaseException) -> bytes:
+    """A worker's error as JSON (never pickle: the master reads nothing that could run code)."""
+    if isinstance(e, FmuError):
+        msg = {"stage": stage, "kind": "fmu", "fmu": [e.instance, e.function, e.status, e.time,
+                                                      [str(x) for x in e.log]]}
+    else:
+        kind = next((c.__name__ for c in _SETUP_ERRORS if isinstance(e, c)), None)
+        args = [[str(p) for p in e.problems]] if isinstance(e, FmuInterfaceError) else _json_args(e.args)
+        msg = {"stage": stage, "kind": "exc", "type": kind, "args": args, "text": repr(e)}
+    return json.dumps(msg).encode()
+
+
+def read_error(body: bytes, who: str) -> BaseException:
+    """The exception of an error_payload, tagged with its stage (``_stage``): an FmuError, a
+    setup error of _SETUP_ERRORS' classes, else a RuntimeError naming `who` and the text."""
+    msg = json.loads(body)
+    stage = msg["stage"]
+    if msg["kind"] == "fmu":
+        e = FmuError(*msg["fmu"])
+    elif stage == "setup" and msg["type"] is not None:
+        e = {c.__name__: c for c in _SETUP_ERRORS}[msg["type"]](*msg["args"])
+    else:
+        e = RuntimeError(f"{who}, {stage}: {msg['text']}")
+    e._stage = stage
+    return e
+
+
+# ---- the worker ----------------------------------------------------------------------------------
+def _watch(parent: int):
+    """In a worker: if the master is gone (its parent changed) and the main loop has not ended
+    within 2 s (an FMU that hangs), leave."""
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:
+            time.sleep(2.0)
+            os._exit(3)
+
+
+def worker_main(index: int, conn, arr, payload: bytes, parent: int):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if os.getppid() != parent:
+        return
+    threading.Thread(target=_watch, args=(parent,), daemon=True, name="watch-master").start()
+    from .plant_fmu import FmuPlant
+    try:
+        # from the master that spawned this process (as multiprocessing's own spawn does with the
+        # arguments); every answer back is JSON
+        scenario, paths, wiring = pickle.loads(payload)
+        plant = FmuPlant(scenario, paths, wiring)
+    except BaseException as e:        # noqa: BLE001 - reported to the master
+        conn.send_bytes(b"e" + error_payload("setup", e))
+        return
+    n = len(scenario.satellites)
+    xo, so, oo, ro, end = layout(n)
+    def phase_a(t):
+        s = plant.sliding(t)
+        arr[:_NR] = plant.ref
+        arr[xo:so] = [v for row in plant.x for v in row]
+        arr[so:oo] = [v for row in s for v in row]
+
+    send = conn.send_bytes
+    try:
+        send(b"r" + json.dumps(plant.sources).encode())
+        while True:
+            try:
+                msg = conn.recv_bytes()
+            except (EOFError, OSError):
+                break                 # the master is gone
+            kind = msg[:1]
+            if kind == b"B":
+                t, h, t_next, ahead = _STEP.unpack(msg[1:])
+                fr = arr[ro:end]
+                try:
+                    plant.actuate([fr[i:i + _NC] for i in range(0, _NC * n, _NC)])
+                    arr[oo:ro] = [v for row in plant.out for v in row]
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + error_payload("actuate", e))
+                    continue
+                send(b"o")
+                if not ahead:
+                    continue
+                try:
+                    plant.advance(t, h)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + error_payload("advance", e))
+                    continue
+                try:
+                    phase_a(t_next)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + error_payload("sliding", e))
+                    continue
+                send(b"s")
+            elif kind == b"A":
+                try:
+                    phase_a(_TIME.unpack(msg[1:])[0])
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + error_payload("sliding", e))
+                    continue
+                send(b"s")
+            elif kind == b"V":
+                t, h, _, _ = _STEP.unpack(msg[1:])
+                try:
+                    plant.advance(t, h)
+                except Exception as e:    # noqa: BLE001
+                    send(b"e" + error_payload("advance", e))
+                    continue
+                send(b"v")
+            elif kind == b"L":
+                send(b"l" + json.dumps(plant.logs()).encode())
+            else:                     # b"Q"
+                break
+    except (BrokenPipeError, ConnectionResetError):
+        pass                          # the master is gone
+    finally:
+        plant.close()
