@@ -1,0 +1,83 @@
+"""How many processes one run uses (``swarm-run --processes P|auto``), what cannot be split,
+and which satellites each process gets: the choices of plant_procs, apart from its mechanics."""
+from __future__ import annotations
+
+import os
+
+from swarm_fmu.wiring.check import FmuInterfaceError
+
+
+#: the smallest swarm at which 2 processes beat 1 on the ring
+#: (benchmarks/bench_processes.py on 2 cores: 1.5x at N = 128 and 256 with the load average below 1,
+#: no gain when other work keeps both cores busy; docs/processes.md): ``--processes auto`` uses 2 from here
+BREAK_EVEN_N = 128
+
+
+class ProcessesRefused(FmuInterfaceError):
+    """--processes P > 1 with what it cannot split (a usage error, exit 2)."""
+
+
+def usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):       # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def auto_processes(scenario, engine: str = "fmu", cpus: int | None = None) -> int:
+    """``--processes auto``: 2 worker processes from BREAK_EVEN_N satellites up, on a machine
+    with 2 or more cores, for the FMU engine and the built-in FMUs; otherwise 1."""
+    cpus = usable_cpus() if cpus is None else cpus
+    if engine != "fmu" or scenario.uses_own_fmus or cpus < 2 or scenario.sweep is not None:
+        return 1
+    return 2 if len(scenario.satellites) >= BREAK_EVEN_N else 1
+
+
+def refusal(scenario, engine: str, processes: int) -> str | None:
+    """Why ``--processes processes`` (> 1) cannot run this scenario; None if it can."""
+    if processes <= 1:
+        return None
+    if engine != "fmu":
+        return (f"--processes {processes}: the direct engine runs in one process (it has no FMU instances"
+                " to split); use --engine fmu or --processes 1")
+    if scenario.sweep is not None:
+        return (f"--processes {processes}: a sweep's runs use one process each (spread the runs with"
+                " --workers instead)")
+    if scenario.uses_own_fmus:
+        return (f"--processes {processes} runs the built-in FMUs only; this scenario names its own FMUs"
+                " (fmus: / components:), which would be loaded once per worker process (a swarm-wide"
+                " component or the reference once per worker, with its side effects), so its results"
+                " could differ from one process: use --processes 1")
+    if processes > len(scenario.satellites):
+        return (f"--processes {processes}: more worker processes than satellites"
+                f" ({len(scenario.satellites)})")
+    return None
+
+
+#: the master's share of the per-step work besides its satellites (the network, the sinks, the
+#: messages), as a fraction of the plant's: measured with benchmarks/bench_processes.py
+SERIAL_SHARE = 0.1
+
+
+def default_share(processes: int) -> float:
+    """The master's share of the satellites: even, less what its serial work weighs."""
+    if processes <= 1:
+        return 1.0
+    return max(0.0, (1.0 - (processes - 1) * SERIAL_SHARE) / processes)
+
+
+def split(n: int, p: int, master_share: float | None = None) -> list[tuple[int, int]]:
+    """n satellites into p contiguous slices [a, b) in order: the first (the master's) holds
+    round(n * master_share) (default: an even share), the others split the rest evenly (sizes
+    differing by at most one); every worker's slice holds at least one."""
+    if p <= 1:
+        return [(0, n)]
+    share = 1.0 / p if master_share is None else master_share
+    m = min(max(0, round(n * share)), n - (p - 1))
+    q, r = divmod(n - m, p - 1)
+    out, a = [(0, m)], m
+    for w in range(p - 1):
+        b = a + q + (1 if w < r else 0)
+        out.append((a, b))
+        a = b
+    return out
