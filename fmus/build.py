@@ -38,7 +38,7 @@ import zipfile
 from pathlib import Path
 
 from . import compiled_core
-from .stage import (BASE, LOADER_SRC, BuildError, _core_files, _libpython, _model_description,  # noqa: F401
+from .stage import (BASE, LOADER_SRC, BuildError, _libpython, _model_description,  # noqa: F401
                     _pythonfmu_dir, pythonfmu_runtime, stage_fmu)
 
 HERE = Path(__file__).resolve().parent
@@ -80,7 +80,7 @@ def source_hash(src_dir=None) -> str:
     h = hashlib.sha256(f"{pythonfmu.__version__} {swarm_fmu.__version__} {sys.version_info[:2]} "
                        f"{_libpython() or ''} {compiled_core.key()}".encode())
     files = ([src / s for s in SCRIPTS.values()] + [src / BASE.name, LOADER_SRC, Path(__file__), HERE / "stage.py"]
-             + _core_files() + pythonfmu_runtime() + _pythonfmu_binaries())
+             + compiled_core.core_sources() + pythonfmu_runtime() + _pythonfmu_binaries())
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())

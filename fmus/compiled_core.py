@@ -44,7 +44,8 @@ _notified = False
 _loaded = {}
 
 
-def _core_dir() -> Path:
+def core_dir() -> Path:
+    """swarm_fmu.core's folder."""
     import swarm_fmu.core
     return Path(swarm_fmu.core.__file__).resolve().parent
 
@@ -57,8 +58,9 @@ def _cython_version():
     return Cython.__version__
 
 
-def _sources() -> list[Path]:
-    core = _core_dir()
+def core_sources() -> list[Path]:
+    """The core's sources: its modules and the Cython declarations of the compiled build."""
+    core = core_dir()
     return sorted(core.glob("*.py")) + sorted(core.glob("*.pxd"))
 
 
@@ -74,7 +76,7 @@ def key() -> str:
         return "pure"
     h = hashlib.sha256(f"{cy} {sys.implementation.cache_tag} {sysconfig.get_config_var('EXT_SUFFIX')} "
                        f"{sys.version}".encode())
-    for f in _sources() + [Path(__file__)]:
+    for f in core_sources() + [Path(__file__)]:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]
@@ -133,7 +135,7 @@ def _compile(dest: Path, k: str) -> Path | None:
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".core_build_", dir=dest.parent) as tmp:
         work = Path(tmp) / "src"
-        shutil.copytree(_core_dir(), work / "core", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        shutil.copytree(core_dir(), work / "core", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         (work / "setup_core.py").write_text(BUILD_SCRIPT)
         try:
             env = dict(os.environ, CFLAGS=cflags(), LDFLAGS="-s")
@@ -149,7 +151,7 @@ def _compile(dest: Path, k: str) -> Path | None:
             _notice(f"compiling the core failed: {last}")
             return None
         out = Path(tmp) / "core"
-        shutil.copytree(_core_dir(), out, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
+        shutil.copytree(core_dir(), out, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
         for f in built:
             shutil.copy2(f, out / f.name)
         (out / OK_FILE).write_text(f"{k}\ncflags={cflags()}\n")

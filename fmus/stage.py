@@ -33,16 +33,6 @@ class BuildError(RuntimeError):
     """The FMU cannot be built (e.g. its code imports a module it does not bundle)."""
 
 
-def _core_dir() -> Path:
-    import swarm_fmu.core
-    return Path(swarm_fmu.core.__file__).resolve().parent
-
-
-def _core_files() -> list[Path]:
-    """The core's sources: its modules and the Cython declarations of the compiled build."""
-    return sorted(_core_dir().glob("*.py")) + sorted(_core_dir().glob("*.pxd"))
-
-
 def _pythonfmu_dir() -> Path:
     import pythonfmu
     return Path(pythonfmu.__file__).resolve().parent
@@ -150,7 +140,7 @@ def _build_id(model, script, modules, base=BASE) -> str:
     """Hash of what goes into one FMU: its name, code, pythonfmu, the loader, the Python version."""
     import pythonfmu
     h = hashlib.sha256(f"{model} {pythonfmu.__version__} {sys.version_info[:2]} {compiled_core.key()}".encode())
-    files = [Path(script), Path(base), LOADER_SRC, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + _core_files()
+    files = [Path(script), Path(base), LOADER_SRC, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + compiled_core.core_sources()
     for m in modules:
         m = Path(m)
         files += sorted(p for p in m.rglob("*.py") if "__pycache__" not in p.parts) if m.is_dir() else [m]
@@ -220,7 +210,7 @@ def stage_fmu(model: str, script, root, modules=(), data_files=(), base=BASE) ->
     (code / "pythonfmu" / "__init__.py").write_text(_runtime_init())
     for f in pythonfmu_runtime():
         shutil.copy2(f, code / "pythonfmu" / f.name)
-    _copy_tree(_core_dir(), code / "core")
+    _copy_tree(compiled_core.core_dir(), code / "core")
     for f in compiled_core.extension_files(compiled_core.build()):
         shutil.copy2(f, code / "core" / f.name)      # preferred by import over the .py beside it
     shutil.copy2(base, code / BASE.name)
