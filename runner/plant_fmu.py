@@ -229,6 +229,7 @@ class FmuPlant:
     # ---- the three calls --------------------------------------------------------------------------
     def sliding(self, t):
         """Plant and reference outputs at t into the controllers; returns every s_i(t)."""
+        self._xs = self._outs = None                  # this step's views, built at the first read
         for op in self._phase_a:
             if st := op():                            # copies return None, FMI calls 0 when ok
                 self._failed(op, st)
@@ -241,6 +242,7 @@ class FmuPlant:
         out[i][TORQUE] is the torque the dynamics applies (after an actuator fault, or what an
         extra component such as the reaction wheels hands it), not the controller's."""
         buf = self._buf
+        self._outs = None
         for rng, row in zip(self._coord_rng, coordination):
             if type(rng) is tuple:
                 buf[rng[0]:rng[1]] = row
@@ -251,7 +253,9 @@ class FmuPlant:
             if st := op():
                 self._failed(op, st)
 
-    # the views, read from the values' array when a sink asks (tuples of floats)
+    # the views, read from the values' array when a sink first asks in a step (tuples of floats;
+    # the MCAP and summary sinks share them)
+    _xs = _outs = None
     @property
     def ref(self):
         """[sigma_RN(3), omega_RN_R(3), omega_dot_RN_R(3)] at this step (after sliding)."""
@@ -260,15 +264,19 @@ class FmuPlant:
     @property
     def x(self):
         """Per satellite [sigma_BN(3), omega_BN_B(3)] at this step (after sliding)."""
-        buf = self._buf
-        return [g(buf) for g in self._x_get]
+        if self._xs is None:
+            buf = self._buf
+            self._xs = [g(buf) for g in self._x_get]
+        return self._xs
 
     @property
     def out(self):
         """Per satellite the controller's outputs in CTL_OUT order, the applied torque at
         TORQUE (after actuate)."""
-        buf = self._buf
-        return [g(buf) for g in self._out_get]
+        if self._outs is None:
+            buf = self._buf
+            self._outs = [g(buf) for g in self._out_get]
+        return self._outs
 
     def extras(self) -> tuple:
         """The extra components' outputs at this step, in extra_topics order (for the log)."""
