@@ -955,43 +955,18 @@ FWD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], si
 FWD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],
                                fmi2Real v[]), (r->inner, vr, n, order, v))
 FWD(CancelStep, (fmi2Component c), (r->inner))
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
-{
-    STATE_CALL(GetStatus)
-    if (!v)
-        return refuse(r, "fmi2GetStatus", "value is NULL");
-    r->worst = fmi2OK;
-    return done(r, inner.GetStatus(r->inner, k, v));
-}
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
-{
-    STATE_CALL(GetRealStatus)
-    if (!v)
-        return refuse(r, "fmi2GetRealStatus", "value is NULL");
-    r->worst = fmi2OK;
-    return done(r, inner.GetRealStatus(r->inner, k, v));
-}
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v)
-{
-    STATE_CALL(GetIntegerStatus)
-    if (!v)
-        return refuse(r, "fmi2GetIntegerStatus", "value is NULL");
-    r->worst = fmi2OK;
-    return done(r, inner.GetIntegerStatus(r->inner, k, v));
-}
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
-{
-    STATE_CALL(GetBooleanStatus)
-    if (!v)
-        return refuse(r, "fmi2GetBooleanStatus", "value is NULL");
-    r->worst = fmi2OK;
-    return done(r, inner.GetBooleanStatus(r->inner, k, v));
-}
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v)
-{
-    STATE_CALL(GetStringStatus)
-    if (!v)
-        return refuse(r, "fmi2GetStringStatus", "value is NULL");
-    r->worst = fmi2OK;
-    return done(r, inner.GetStringStatus(r->inner, k, v));
-}
+/* the five status inquiries: a NULL value pointer is refused, the rest forwarded */
+#define FWD_STATUS(fn, T)                                                   \
+    fmi2Status fmi2##fn(fmi2Component c, const fmi2StatusKind k, T *v)      \
+    {                                                                       \
+        STATE_CALL(fn)                                                      \
+        if (!v)                                                             \
+            return refuse(r, "fmi2" #fn, "value is NULL");                  \
+        r->worst = fmi2OK;                                                  \
+        return done(r, inner.fn(r->inner, k, v));                           \
+    }
+FWD_STATUS(GetStatus, fmi2Status)
+FWD_STATUS(GetRealStatus, fmi2Real)
+FWD_STATUS(GetIntegerStatus, fmi2Integer)
+FWD_STATUS(GetBooleanStatus, fmi2Boolean)
+FWD_STATUS(GetStringStatus, fmi2String)
