@@ -77,25 +77,34 @@ def whole_process(repeats, tmp):
 
 
 def logging_share(repeats, tmp, t_end=20.0):
-    """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved: the
-    medians of the loop's wall time (recorder closed inside), and the median CPU time spent in
-    the sink and the close (timed inside the run with the loop: less exposed to other jobs)."""
-    from swarm_fmu.mcaplog import McapRecorder
+    """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, the
+    recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
+    where a core is free). Medians of: the loop's wall time (recorder opened and closed inside),
+    the CPU time this process spends in the sink and the close, and the CPU time of the log's
+    own process (0 when the log is written in process)."""
+    import resource
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu.network.make import make_network
-    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import McapSink
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
     sim = sc.simulation
+
+    def children_cpu():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
     on, off, inside = [], [], []
+    kind = None
     for i in range(repeats):
         for log, bucket in ((True, on), (False, off)):
             plant, net = make_plant(sc, "fmu"), make_network(sc)
-            rec = McapRecorder(Path(tmp) / f"x{i}.mcap", satellites=[s.name for s in sc.satellites],
-                               links=[(l.sender_name, l.receiver_name) for l in sc.network.links])
             sinks, spent = [], [0.0]
+            t0 = time.perf_counter()
+            k0 = children_cpu()
             if log:
+                rec = open_recorder(sc, Path(tmp) / f"x{i}.mcap", "fmu", plant=plant)
+                kind = type(rec).__name__
                 sink, clock = McapSink(rec, sim.log_every, sim.n_steps), time.process_time
 
                 def timed(*a, sink=sink, clock=clock, spent=spent):
@@ -103,19 +112,20 @@ def logging_share(repeats, tmp, t_end=20.0):
                     sink(*a)
                     spent[0] += clock() - c0
                 sinks = [timed]
-            t0 = time.perf_counter()
             c0 = time.process_time()
             run(sc, plant, net, sinks)
             c1 = time.process_time()
-            rec.close("ok")
+            if log:
+                rec.close("ok")
             bucket.append(time.perf_counter() - t0)
             if log:
-                inside.append((spent[0] + time.process_time() - c1, c1 - c0 - spent[0]))
+                inside.append((spent[0] + time.process_time() - c1, c1 - c0 - spent[0], children_cpu() - k0))
             plant.close()
     a, b = statistics.median(on), statistics.median(off)
-    mcap = statistics.median(x for x, _ in inside)
-    loop = statistics.median(y for _, y in inside)
-    return a, b, mcap / (mcap + loop)
+    mcap = statistics.median(x for x, _, _ in inside)
+    loop = statistics.median(y for _, y, _ in inside)
+    child = statistics.median(z for _, _, z in inside)
+    return a, b, mcap / (mcap + loop), child / (mcap + loop), kind
 
 
 def ring(repeats, tmp, sizes):
@@ -154,10 +164,11 @@ def main(argv=None):
     R = args.repeats
     if args.only == "logging":
         with tempfile.TemporaryDirectory() as tmp:
-            on, off, cpu = logging_share(R, tmp, 10.0 if args.quick else 20.0)
-        print(f"MCAP logging share (paper, FMU engine, master loop, medians of {R}, interleaved): "
+            on, off, cpu, child, kind = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        print(f"MCAP logging share (paper, FMU engine, master loop, {kind}, medians of {R}, interleaved): "
               f"{100 * (on - off) / on:.1f} % ({on:.3f} s vs {off:.3f} s without the MCAP sink); "
-              f"CPU time in the sink and close: {100 * cpu:.1f} % of the run's; target <= 5 %")
+              f"CPU time in the sink and close: {100 * cpu:.1f} % of the run's; in the log's process:"
+              f" {100 * child:.1f} %; target <= 5 %")
         return 0
     err = check_monolith()
     print(f"monolith vs direct engine, paper.yaml first 5 s: max |difference| = {err:.2g} (<= 1e-9)")
@@ -166,7 +177,7 @@ def main(argv=None):
         wp = whole_process(R, tmp)
         fl = bench_fmi_floor.measure(R)
         rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
-        log_on, log_off, log_cpu = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        log_on, log_off, log_cpu, log_child, log_kind = logging_share(R, tmp, 10.0 if args.quick else 20.0)
         mem = memory_flat(tmp)
         pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
     load1 = os.getloadavg()
@@ -208,9 +219,10 @@ def main(argv=None):
     else:
         print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1`) | | |")
     share = (log_on - log_off) / log_on
-    row("MCAP logging share of the run (paper, FMU engine, master loop)",
+    row(f"MCAP logging share of the run (paper, FMU engine, master loop; {log_kind})",
         f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink; CPU time in the sink "
-        f"and close: {100 * log_cpu:.1f} % of the run's)", "<= 5 %", share <= 0.05)
+        f"and close: {100 * log_cpu:.1f} % of the run's, in the log's own process {100 * log_child:.1f} %)",
+        "<= 5 %", share <= 0.05)
     print()
     print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['floor']['get']:.2f}, set {fl['floor']['set']:.2f}, "
           f"doStep {fl['floor']['doStep']:.2f} µs; FMU engine: {fl['calls'] / fl['n_sats']:.2f} calls per "

@@ -180,7 +180,13 @@ def from_log(path):
 
 
 def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None):
-    from swarm_fmu.mcaplog.writer import McapRecorder
+    """The run's MCAP recorder: in a process of its own where a core is free for it
+    (procs_policy.background_log), else in this one; the same bytes either way."""
+    from .procs_policy import background_log
+    if background_log(plant):
+        from swarm_fmu.mcaplog.background import BackgroundRecorder as McapRecorder
+    else:
+        from swarm_fmu.mcaplog.writer import McapRecorder
     return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
                         links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                         metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),

@@ -81,3 +81,18 @@ def split(n: int, p: int, master_share: float | None = None) -> list[tuple[int, 
         out.append((a, b))
         a = b
     return out
+
+
+def background_log(plant=None, cpus: int | None = None, threads: int | None = None) -> bool:
+    """Whether a run's MCAP is written by a process of its own (swarm_fmu.mcaplog.background):
+    on Linux, when a core is free next to the plant's processes, and when no other thread runs
+    here (a fork is safe then; a Dask worker's runs stay in process). ``SWARM_FMU_LOG_PROCESS``
+    = 0 keeps the log in process, = 1 asks for the process even without a free core."""
+    import sys
+    import threading
+    want = os.environ.get("SWARM_FMU_LOG_PROCESS", "")
+    threads = threading.active_count() if threads is None else threads
+    if want == "0" or not sys.platform.startswith("linux") or threads != 1:
+        return False
+    cpus = usable_cpus() if cpus is None else cpus
+    return want == "1" or cpus > getattr(plant, "processes", 1)

@@ -5,7 +5,6 @@ from operator import itemgetter
 import numpy as np
 
 from swarm_fmu.analysis import HOLD_S, pair_angles_deg, pair_names, relative_angle_deg
-from swarm_fmu.core.mrp import principal_angle, relative
 from swarm_fmu.mcaplog import LinkColumns
 
 from .plant import OMEGA, OMEGA_BR, SIGMA, SIGMA_BR, THETA, TORQUE, TORQUE_CMD
@@ -22,6 +21,10 @@ class McapSink:
         #: None: every pair (the recorder's default); else (i, j) of the pairs /pairs carries
         self.pairs = None if logged == pair_names(names) else [
             (names.index(a), names.index(b)) for a, b in (_split_pair(p, names) for p in logged)]
+        #: the recorder computes /pairs itself from the states' sigma_BN (pair_angles_deg, these pairs)
+        self.rec_pairs = getattr(recorder, "measures_pairs", None) is not None
+        if self.rec_pairs:
+            recorder.measures_pairs(self.pairs)
 
     def __call__(self, k, t, plant, network, s):
         if k % self.every and k != self.last:
@@ -30,11 +33,8 @@ class McapSink:
         states = [flat((*x, *o, *si)) for x, o, si in zip(xs, plant.out, s)]
         ref = plant.ref
         links = LinkColumns(*network.link_state(k), *network.link_faults(k))
-        sig = [x[SIGMA] for x in xs]
-        if self.pairs is None:
-            angles = pair_angles_deg(sig)
-        else:                          # the same formula as pair_angles_deg, on the chosen pairs
-            angles = [math.degrees(principal_angle(relative(sig[j], sig[i]))) for i, j in self.pairs]
+        # a recorder in a process of its own (mcaplog.background) measures the pairs there
+        angles = None if self.rec_pairs else pair_angles_deg([x[SIGMA] for x in xs], self.pairs)
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]), angles, links,
                             plant.extras() if self.extras else ())
 

@@ -282,6 +282,7 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
     if not quiet and sys.stderr.isatty():
         import importlib
         tqdm = _held(lambda: importlib.import_module("tqdm")).tqdm
+        tqdm.monitor_interval = 0      # no monitor thread: the log's process is forked (procs_policy.background_log)
         bar = tqdm(total=sim.n_steps, unit="step", desc=scenario.name, leave=False)
     progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
     try:

@@ -51,11 +51,13 @@ def settling_time(t, err, tol: float, hold: float = HOLD_S):
     return None if math.isinf(x) else x
 
 
-def pair_angles_deg(sigmas) -> list[float]:
-    """theta_ij (deg) between every pair i < j of body attitudes sigma_BN, in pair order."""
+def pair_angles_deg(sigmas, pairs=None) -> list[float]:
+    """theta_ij (deg) between body attitudes sigma_BN: of every pair i < j in pair order, or of
+    the pairs ``(i, j)`` given (a log's ``output.pairs`` subset), in their order."""
     n = len(sigmas)
-    return [math.degrees(principal_angle(relative(sigmas[j], sigmas[i])))
-            for i in range(n) for j in range(i + 1, n)]
+    if pairs is None:
+        pairs = ((i, j) for i in range(n) for j in range(i + 1, n))
+    return [math.degrees(principal_angle(relative(sigmas[j], sigmas[i]))) for i, j in pairs]
 
 
 def pair_names(names) -> list[str]:

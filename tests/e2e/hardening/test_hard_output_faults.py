@@ -149,13 +149,23 @@ DRIVER = textwrap.dedent(r"""
             report.update(next_code=p.returncode, next_err=p.stderr, next_files=sorted(os.listdir(m)))
             if (m / "r.recovered.mcap").exists():
                 report["recovered"] = look("r.recovered.mcap")
-        elif case == "killed":
+        elif case in ("killed", "killed-all"):
+            # "killed": the simulating process only (its log's process finishes the log);
+            # "killed-all": its whole process group, the log's process too (a .part is left)
             proc = subprocess.Popen(run + ["-o", str(m / "r.mcap"), "--set", "simulation.t_end=400"],
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
             wait_part(proc)
-            proc.kill()
+            if case == "killed":
+                proc.kill()
+            else:
+                os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=60)
+            t0 = time.monotonic()            # the log's process, if alive, ends within moments
+            while any(p.name.endswith(".part") for p in m.iterdir()) and time.monotonic() - t0 < 30:
+                time.sleep(0.05)
             report.update(code=proc.returncode, files=sorted(os.listdir(m)))
+            if (m / "r.failed.mcap").exists():
+                report["failed"] = look("r.failed.mcap")
             p = subprocess.run(run + ["-o", str(m / "r.mcap"), "--set", "simulation.t_end=0.2"],
                                capture_output=True, text=True, timeout=300)
             report.update(next_code=p.returncode, next_err=p.stderr, next_files=sorted(os.listdir(m)))
@@ -214,8 +224,23 @@ def test_folder_made_immutable_mid_run(tmp_path, paper):
 
 
 @needs_mount
-def test_sigkill_leaves_a_part_that_the_next_run_removes(tmp_path, paper):
+def test_sigkill_of_the_run_leaves_a_valid_failed_log(tmp_path, paper):
+    """The simulating process killed: its log's own process (mcaplog.background) sees the pipe
+    end and finishes the log as failed, with every step it was sent."""
     r = in_namespace(tmp_path, "killed", "64m", paper)
+    assert r["code"] == -9
+    assert r["files"] == ["r.failed.mcap"]
+    st = r["failed"]["status"]
+    assert st["status"] == "failed" and "ended without closing the log" in st["message"]
+    assert r["failed"]["steps"] == st["steps"] > 100
+    assert r["next_code"] == 0, r["next_err"]
+    assert said(r["next_err"]) == []
+    assert r["next_files"] == ["r.failed.mcap", "r.mcap"]
+
+
+@needs_mount
+def test_sigkill_of_the_group_leaves_a_part_that_the_next_run_removes(tmp_path, paper):
+    r = in_namespace(tmp_path, "killed-all", "64m", paper)
     assert r["code"] == -9
     [part] = r["files"]
     assert part.startswith(".r.mcap.") and part.endswith(".part")

@@ -1,0 +1,305 @@
+"""BackgroundRecorder: an McapRecorder in a process of its own, so that a run's log is encoded,
+compressed and written on another core while the simulation goes on.
+
+The simulating process forks a child when the recorder is opened (Linux; the caller checks
+that no other thread runs: runner.procs_policy.background_log). The child makes the
+McapRecorder and answers whether that worked, so a log that cannot be created fails here, at
+once, as it would in process. Then every ``write_step`` is one pickled frame down a pipe
+(about 10 us for paper.yaml's step; the child's McapRecorder does the rest, /pairs included:
+``measures_pairs``), and ``close`` waits for the child to finish the file. The bytes are the
+in-process recorder's: the same McapRecorder gets the same values, in the same order.
+
+What crosses: frames from this process to its own child (pickle: nothing else writes that
+pipe), and the child's answers back as JSON lines (McapWriteError's fields). A write error in
+the child (disk full, ...) comes back as the McapWriteError of the next ``write_step`` (the
+child finished the chunks before it; up to a pipe's worth of steps later than in process) or of
+``close``. If this process dies without closing (SIGKILL, a crash in an FMU), the child sees
+the pipe end and finishes the log as ``<stem>.failed.mcap``, with every step it received.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import select
+import signal
+import struct
+from pathlib import Path
+
+from ..analysis import pair_angles_deg
+from .recovery import McapWriteError
+from .writer import _STATE_FLOATS, LinkColumns, McapRecorder
+
+_LEN = struct.Struct("<I")
+PIPE_BYTES = 1 << 20            #: the step pipe's capacity asked for (Linux F_SETPIPE_SZ)
+BATCH_BYTES = 1 << 16           #: frames gathered before one write into the pipe
+_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: what the child writes as the log's message when the simulating process ended without closing
+ORPHANED = ("the simulating process ended without closing the log (killed or crashed); the log"
+            " holds every step it had sent")
+
+
+def _error_fields(e: McapWriteError) -> dict:
+    return {"errno": e.errno, "strerror": e.strerror, "path": str(e.path), "file": str(e.file),
+            "doing": e.doing, "t_ns": e.t_ns, "kept": None if e.kept is None else str(e.kept),
+            "finalized": e.finalized, "steps_kept": e.steps_kept, "t_kept_ns": e.t_kept_ns}
+
+
+def _error(d: dict) -> McapWriteError:
+    e = McapWriteError(OSError(d["errno"], d["strerror"]), d["path"], d["file"], d["doing"], d["t_ns"])
+    e.kept = None if d["kept"] is None else Path(d["kept"])
+    e.finalized, e.steps_kept, e.t_kept_ns = d["finalized"], d["steps_kept"], d["t_kept_ns"]
+    return e
+
+
+def _write_all(fd: int, data: bytes):
+    """All of ``data`` into the pipe, even if a signal's exception (Ctrl-C) comes half-way: a
+    frame is never cut (the child would read garbage); the exception is raised after it."""
+    view, sent, pending = memoryview(data), 0, None
+    while sent < len(view):
+        try:
+            sent += os.write(fd, view[sent:])
+        except OSError:
+            raise
+        except BaseException as e:     # from a signal handler, before or after a whole write
+            pending = pending or e
+    if pending is not None:
+        raise pending
+
+
+class BackgroundRecorder:
+    """McapRecorder's interface (write_step, close, the names), the work in a child process.
+
+    Arguments: McapRecorder's. Raises what McapRecorder raises when the log cannot be created
+    (McapWriteError, ValueError for bad names), or OSError if no child can be made."""
+
+    def __init__(self, path, satellites, links=(), **kwargs):
+        r, w = os.pipe()
+        rr, rw = os.pipe()
+        try:
+            import fcntl
+            fcntl.fcntl(w, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        except (ImportError, AttributeError, OSError):   # the default 64 KiB is fine too
+            pass
+        pid = os.fork()
+        if pid == 0:                   # the child: never returns
+            _child(r, rw, (path, satellites, links), kwargs, keep={r, rw})
+        os.close(r)
+        os.close(rw)
+        self._pid, self._w, self._r = pid, w, os.fdopen(rr, "rb")
+        self._poll = select.poll()
+        self._poll.register(rr, select.POLLIN)
+        self._closed, self._final, self._error = False, None, None
+        self._buf = bytearray()
+        self._steps, self._last_t = 0, None
+        got = self._answer()
+        if "ready" not in got:
+            self._end()
+            if "value_error" in got:
+                raise ValueError(got["value_error"])
+            raise _error(got["error"]) if "error" in got else RuntimeError(f"the log's process: {got}")
+        r = got["ready"]
+        self._path, self._part = Path(r["path"]), Path(r["part"])
+        self._satellites, self._pair_names = tuple(r["satellites"]), tuple(r["pairs"])
+        self._links = tuple(tuple(lk) for lk in r["links"])
+        self.stale_parts = [(Path(a), None if b is None else Path(b), n) for a, b, n in r["stale_parts"]]
+
+    # -- McapRecorder's interface ------------------------------------------------------------
+
+    path = property(lambda self: self._path)
+    part_path = property(lambda self: self._part)
+    satellites = property(lambda self: self._satellites)
+    links = property(lambda self: self._links)
+    pair_names = property(lambda self: self._pair_names)
+    closed = property(lambda self: self._closed)
+    steps = property(lambda self: self._steps, doc="Steps sent so far.")
+
+    def measures_pairs(self, pairs):
+        """From now on write_step may pass ``pairs=None``: the child computes theta_ij from the
+        states' sigma_BN (pair_angles_deg over ``pairs``: (i, j) indexes, None for every pair)."""
+        self._send(("pairs", None if pairs is None else [tuple(p) for p in pairs]))
+
+    def write_step(self, t_ns, states, reference, pairs, links, extras=()):
+        """McapRecorder.write_step, sent to the child; raises the child's McapWriteError (an
+        earlier step's) once it is known."""
+        if self._closed:
+            raise RuntimeError("McapRecorder is closed")
+        if self._error is not None:
+            raise self._error
+        columns = type(links) is LinkColumns       # sent as a plain tuple of lists: cheaper
+        if columns:
+            links = tuple(c.tolist() if hasattr(c, "tolist") else c for c in links)
+        reference = tuple(v.tolist() if hasattr(v, "tolist") else v for v in reference)
+        self._send(("step", t_ns, states, reference, pairs, links, columns, extras), flush=False)
+        if not self._buf and self._poll.poll(0):   # just flushed: has the child said something?
+            self._notice()
+        self._steps += 1
+        self._last_t = t_ns
+
+    def close(self, status: str = "ok", message: str | None = None) -> Path:
+        """McapRecorder.close, done by the child; waits for it."""
+        if self._closed:
+            if self._error is not None and self._final is None:
+                raise self._error
+            return self._final
+        self._closed = True
+        try:
+            self._send(("close", status, message))
+            got = self._answer()
+        except McapWriteError:
+            got = {}
+        while "notice" in got:         # an error notice the loop had not read yet
+            got = self._answer()
+        self._end()
+        if "closed" in got:
+            self._final = Path(got["closed"])
+            return self._final
+        if "close_error" in got:
+            self._error = _error(got["close_error"])
+            self._final = self._error.kept
+            raise self._error
+        if "value_error" in got:
+            raise ValueError(got["value_error"])
+        self._error = self._lost("finishing")
+        raise self._error
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        return McapRecorder.__exit__(self, exc_type, exc, tb)
+
+    # -- the pipe ----------------------------------------------------------------------------
+
+    def _send(self, msg, flush=True):
+        frame = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        self._buf += _LEN.pack(len(frame))
+        self._buf += frame
+        if flush or len(self._buf) >= BATCH_BYTES:
+            self._flush()
+
+    def _flush(self):
+        """The frames gathered so far down the pipe at once: one wake-up of the child per
+        BATCH_BYTES, not per step (measured: a write that wakes the other core costs ~25 us here)."""
+        data, self._buf = bytes(self._buf), bytearray()
+        try:
+            _write_all(self._w, data)
+        except OSError as e:           # the child is gone (EPIPE)
+            self._error = self._lost("writing", e)
+            raise self._error from None
+
+    def _answer(self) -> dict:
+        line = self._r.readline()
+        return json.loads(line) if line else {}
+
+    def _notice(self):
+        got = self._answer()
+        if "notice" in got:
+            self._error = _error(got["notice"]) if "errno" in got["notice"] else \
+                McapWriteError(OSError(0, got["notice"]["bug"]), self._path, self._part, "writing", self._last_t)
+            raise self._error
+        if not got:                    # EOF: the child died
+            self._error = self._lost("writing")
+            raise self._error
+
+    def _lost(self, doing, cause=None) -> McapWriteError:
+        """The child died (killed, out of memory): the .part is what is left, unfinished."""
+        e = McapWriteError(cause or OSError(0, "the log's process ended unexpectedly"), self._path,
+                           self._part, doing, self._last_t)
+        e.kept = self._part if self._part.exists() else None
+        return e
+
+    def _end(self):
+        for f in (lambda: os.close(self._w), self._r.close):
+            try:
+                f()
+            except OSError:
+                pass
+        try:
+            os.waitpid(self._pid, 0)
+        except ChildProcessError:
+            pass
+
+
+# ---- the child ---------------------------------------------------------------------------------
+
+def _child(r: int, rw: int, args, kwargs, keep):
+    """The log's process: make the recorder, write every step it is sent, close when told or
+    when the pipe ends. Leaves by os._exit: no atexit handler, no inherited buffer flushed."""
+    try:
+        for s in _SIGNALS:             # the simulating process says when the log ends
+            signal.signal(s, signal.SIG_IGN)
+        for fd in _open_fds():         # another process's pipe held here would hide its EOF
+            if fd > 2 and fd not in keep:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        out = os.fdopen(rw, "w", buffering=1)
+
+        def say(**what):
+            out.write(json.dumps(what) + "\n")
+        try:
+            rec = McapRecorder(*args, **kwargs)
+        except McapWriteError as e:
+            say(error=_error_fields(e))
+            os._exit(0)
+        except (ValueError, TypeError) as e:
+            say(value_error=str(e))
+            os._exit(0)
+        say(ready={"path": str(rec.path), "part": str(rec.part_path), "satellites": list(rec.satellites),
+                   "links": [list(lk) for lk in rec.links], "pairs": list(rec.pair_names),
+                   "stale_parts": [(str(a), None if b is None else str(b), n) for a, b, n in rec.stale_parts]})
+        _serve(os.fdopen(r, "rb", buffering=1 << 16), rec, say)
+    except BaseException:              # noqa: BLE001 - the child must never return into the caller's code
+        pass
+    finally:
+        os._exit(0)
+
+
+def _serve(inp, rec: McapRecorder, say):
+    pairs, failed = None, False
+    while True:
+        head = inp.read(4)
+        if len(head) < 4:              # the simulating process is gone without closing
+            try:
+                rec.close("failed", ORPHANED)
+            except McapWriteError:
+                pass
+            return
+        msg = pickle.loads(inp.read(_LEN.unpack(head)[0]))
+        kind = msg[0]
+        if kind == "step":
+            if failed:
+                continue
+            _, t, states, reference, angles, links, columns, extras = msg
+            if columns:
+                links = LinkColumns(*links)
+            if angles is None:
+                angles = pair_angles_deg([st[0:3] if len(st) == _STATE_FLOATS else st[0] for st in states], pairs)
+            try:
+                rec.write_step(t, states, reference, angles, links, extras)
+            except McapWriteError as e:
+                failed = True
+                say(notice=_error_fields(e))
+            except Exception as e:     # noqa: BLE001 - a bad step: said, and the log ends failed at close
+                failed = True
+                say(notice={"bug": f"write_step: {e!r}"})
+        elif kind == "pairs":
+            pairs = msg[1]
+        elif kind == "close":
+            _, status, message = msg
+            try:
+                say(closed=str(rec.close(status, message=message)))
+            except McapWriteError as e:
+                say(close_error=_error_fields(e))
+            except ValueError as e:
+                say(value_error=str(e))
+            return
+
+
+def _open_fds():
+    try:
+        return [int(x) for x in os.listdir("/proc/self/fd")]
+    except OSError:
+        return range(3, 256)

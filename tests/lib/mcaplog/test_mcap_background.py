@@ -1,0 +1,213 @@
+"""BackgroundRecorder (mcaplog/background.py): the McapRecorder in a forked process of its own.
+
+The same bytes as in process (every argument form: nested and flat states, link tuples and
+LinkColumns of numpy arrays, extras, a pairs subset measured in the child); creation errors at
+once, in this process; a write error in the child raised here and the log salvaged as in
+process; the simulating process killed without closing: the child finishes the log as failed;
+no inherited descriptor kept open; the policy that picks it (procs_policy.background_log)."""
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from swarm_fmu.analysis import pair_angles_deg
+from swarm_fmu.mcaplog import LinkColumns, McapRecorder, read_mcap, read_metadata
+from swarm_fmu.mcaplog import recovery
+from swarm_fmu.mcaplog.background import ORPHANED, BackgroundRecorder
+from swarm_fmu.mcaplog.writer import McapWriteError
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork: Linux only")
+
+
+def write(cls, path, steps, swarm, **kw):
+    rec = cls(path, swarm.SATS, swarm.LINKS, **kw)
+    for k in range(steps):
+        rec.write_step(*swarm.step(k))
+    return rec.close()
+
+
+def crc_checked(path):
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        return sum(1 for _ in reader.iter_messages())
+
+
+@pytest.mark.parametrize("chunk_size", [1 << 20, 2048])
+def test_same_bytes_as_in_process(tmp_path, swarm, chunk_size):
+    a = write(McapRecorder, tmp_path / "a.mcap", 300, swarm, chunk_size=chunk_size, metadata={"k": "v"},
+              attachments=[("x.yaml", b"a: 1\n", "application/yaml")])
+    b = write(BackgroundRecorder, tmp_path / "b.mcap", 300, swarm, chunk_size=chunk_size, metadata={"k": "v"},
+              attachments=[("x.yaml", b"a: 1\n", "application/yaml")])
+    assert a == tmp_path / "a.mcap" and b == tmp_path / "b.mcap"
+    assert a.read_bytes() == b.read_bytes()
+    assert crc_checked(b) > 300
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mcap", "b.mcap"]     # no .part left
+
+
+def test_pairs_measured_in_the_child_and_link_columns(tmp_path, swarm):
+    """The sink's form: flat states, LinkColumns of numpy arrays, extras, a pairs subset that
+    the child measures (pairs=None) with the rule the in-process path uses (pair_angles_deg)."""
+    sats = ("a", "b", "c", "d")
+    links = (("a", "b"), ("c", "d"))
+    comps = [("/sat/a/wheels", (("h_B", 3), ("power", 1)))]
+    subset, idx = ["a-c", "b-d"], [(0, 2), (1, 3)]
+    rng = np.random.default_rng(5)
+
+    def steps():
+        for k in range(120):
+            states = [tuple((rng.random(22) * 0.4 - 0.2).tolist()) for _ in sats]
+            lc = LinkColumns(rng.random(2), np.array([1.0, 0.5]), np.array([True, False]), np.array([False, True]),
+                             np.array([k % 7 == 0, False]), np.array([False, k % 5 == 0]))
+            yield k * 10_000_000, states, (np.array([0.1, 0.2, 0.3]), [0.0, 0.0, 0.01]), lc, rng.random(4).tolist()
+    kw = dict(components=comps, pairs=subset)
+    with McapRecorder(tmp_path / "a.mcap", sats, links, **kw) as rec:
+        for t, st, ref, lc, ex in steps():
+            rec.write_step(t, st, ref, pair_angles_deg([s[0:3] for s in st], idx), lc, ex)
+    rng = np.random.default_rng(5)
+    bg = BackgroundRecorder(tmp_path / "b.mcap", sats, links, **kw)
+    bg.measures_pairs(idx)
+    for t, st, ref, lc, ex in steps():
+        bg.write_step(t, st, ref, None, lc, ex)
+    bg.close()
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+    assert bg.pair_names == ("a-c", "b-d") and bg.steps == 120
+
+
+def test_cannot_create_fails_at_once_here(tmp_path, swarm):
+    with pytest.raises(McapWriteError) as e:
+        BackgroundRecorder("/proc/nope/x.mcap", swarm.SATS, swarm.LINKS)
+    assert e.value.doing == "creating" and e.value.kept is None
+    with pytest.raises(ValueError, match="pairs"):
+        BackgroundRecorder(tmp_path / "x.mcap", swarm.SATS, swarm.LINKS, pairs=["sat9-sat1"])
+    assert list(tmp_path.iterdir()) == []
+
+
+class Faults:
+    """recovery._write failing once with ENOSPC after ``budget`` bytes, then writing again (room
+    freed by the cut-back). Set before the fork: the child runs with its own copy."""
+
+    def __init__(self, monkeypatch, budget):
+        self.budget = budget
+        monkeypatch.setattr(recovery, "_write", self)
+
+    def __call__(self, fd, data):
+        if self.budget is None:
+            return os.write(fd, data)
+        if self.budget <= 0:
+            self.budget = None
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        data = data[:self.budget]
+        self.budget -= len(data)
+        return os.write(fd, data)
+
+
+def test_write_error_in_the_child_comes_back_and_the_log_is_salvaged(tmp_path, swarm, monkeypatch):
+    path = tmp_path / "run.mcap"
+    inproc = tmp_path / "in" / "run.mcap"
+    inproc.parent.mkdir()
+    for cls, where in ((McapRecorder, inproc), (BackgroundRecorder, path)):
+        Faults(monkeypatch, 40_000)
+        rec = cls(where, swarm.SATS, swarm.LINKS, chunk_size=4096)
+        with pytest.raises(McapWriteError) as e:
+            for k in range(100_000):
+                rec.write_step(*swarm.step(k))
+                if cls is BackgroundRecorder:
+                    time.sleep(0.0002)        # let the child keep up: the error comes back soon
+        assert e.value.errno == errno.ENOSPC and e.value.doing == "writing"
+        with pytest.raises(McapWriteError) as closing:
+            rec.close("failed", "the run stopped")
+        err = closing.value
+        assert err.finalized and err.kept == where.with_name("run.failed.mcap")
+        if cls is McapRecorder:
+            want = (err.steps_kept, err.t_kept_ns, err.t_ns)
+    assert (err.steps_kept, err.t_kept_ns, err.t_ns) == want      # the same cut as in process
+    assert read_metadata(err.kept)["swarm_fmu_status"]["status"] == "failed"
+    assert crc_checked(err.kept) > 0
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["run.failed.mcap"]
+
+
+DIES = textwrap.dedent(r"""
+    import os, signal, sys
+    sys.path.insert(0, sys.argv[2])
+    from conftest import step, SATS, LINKS
+    from swarm_fmu.mcaplog.background import BackgroundRecorder
+    rec = BackgroundRecorder(sys.argv[1], SATS, LINKS, chunk_size=4096)
+    for k in range(int(sys.argv[3])):
+        rec.write_step(*step(k))
+    rec._flush()
+    print(rec._pid, flush=True)
+    os.kill(os.getpid(), signal.SIGKILL)
+""")
+
+
+def test_the_simulating_process_killed_the_child_finishes_the_log(tmp_path):
+    here = os.path.dirname(__file__)
+    path = tmp_path / "run.mcap"
+    p = subprocess.run([sys.executable, "-c", DIES, str(path), here, "500"], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    child = int(p.stdout.strip())
+    failed = path.with_name("run.failed.mcap")
+    deadline = time.monotonic() + 30
+    while not failed.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    while os.path.exists(f"/proc/{child}") and time.monotonic() < deadline:   # until it exits
+        time.sleep(0.02)
+    st = read_metadata(failed)["swarm_fmu_status"]
+    assert st["status"] == "failed" and st["message"] == ORPHANED
+    assert int(st["steps"]) == 500 and len(read_mcap(failed)["/sat/sat1/state"]) == 500
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.failed.mcap"]
+
+
+def test_the_child_holds_no_other_descriptor(tmp_path, swarm):
+    """A pipe opened before the fork: its reader sees EOF once this side closes its write end
+    (a child keeping a copy would hide it; e.g. plant_procs' workers watch such pipes)."""
+    r, w = os.pipe()
+    rec = BackgroundRecorder(tmp_path / "x.mcap", swarm.SATS, swarm.LINKS)
+    try:
+        os.close(w)
+        ready = []
+        t = threading.Thread(target=lambda: ready.append(os.read(r, 1)), daemon=True)
+        t.start()
+        t.join(10)
+        assert ready == [b""]
+    finally:
+        os.close(r)
+        rec.close()
+
+
+def test_policy(monkeypatch):
+    from swarm_fmu_runner.procs_policy import background_log
+
+    class P:
+        processes = 2
+    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
+    assert background_log(None, cpus=2, threads=1) is True
+    assert background_log(None, cpus=1, threads=1) is False      # no core to spare
+    assert background_log(P(), cpus=2, threads=1) is False       # the plant's processes take both
+    assert background_log(P(), cpus=4, threads=1) is True
+    assert background_log(None, cpus=8, threads=2) is False      # another thread: never fork
+    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "0")
+    assert background_log(None, cpus=8, threads=1) is False
+    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "1")
+    assert background_log(None, cpus=1, threads=1) is True
+    assert background_log(None, cpus=8, threads=2) is False      # not even when asked
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:                                                          # counted by default
+        assert background_log(None, cpus=8) is False
+    finally:
+        stop.set()
+        t.join()
