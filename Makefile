@@ -9,7 +9,7 @@ PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 RUN_STAMP  := $(VENV)/.installed-run
 TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: install install-test run test build validate bench clean
+.PHONY: install install-test bytecode run test build validate bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -26,19 +26,25 @@ install: $(RUN_STAMP)
 
 install-test: $(TEST_STAMP)
 
+# The project's bytecode, written where it is out of date: machines of this kind set
+# PYTHONDONTWRITEBYTECODE, and without it every swarm-run compiled ~60 of its modules again
+# (~0.1 s of a 0.8 s `--engine direct` run; __pycache__ is not in git).
+bytecode: $(RUN_STAMP)
+	$(BIN)/python -m compileall -q -j 0 -x '/(build|__pycache__)/' src runner fmus benchmarks > /dev/null
+
 build: install
 	$(BIN)/swarm-fmu build
 
 validate: build
 	$(BIN)/swarm-fmu validate
 
-run: install
+run: install bytecode
 	$(BIN)/swarm-run scenarios/paper.yaml
 
-test: install-test
+test: install-test bytecode
 	$(BIN)/python -m pytest
 
-bench: install
+bench: install bytecode
 	$(BIN)/python benchmarks/run_all.py
 
 clean:

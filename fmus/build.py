@@ -151,7 +151,7 @@ def build_fmu(model: str, script, dest, modules=(), data_files=(), loader="auto"
             z.writestr("modelDescription.xml", xml)
             root = staged["resources"].parent
             for f in sorted(staged["resources"].rglob("*")):
-                if f.is_file() and "__pycache__" not in f.parts:
+                if f.is_file() and ("__pycache__" not in f.parts or f.suffix == ".pyc"):   # stage._byte_compile
                     z.write(f, f.relative_to(root).as_posix())
             src = _pythonfmu_dir() / "resources" / "binaries"
             for f in _pythonfmu_binaries():

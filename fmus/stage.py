@@ -192,6 +192,20 @@ from {pkg}.{script_module} import {model}
 '''
 
 
+def _byte_compile(code: Path):
+    """Each module of the FMU's package with its bytecode beside it (__pycache__), checked by the
+    source's hash, not its mtime: an unpacked FMU's files carry the time of unpacking, and an
+    mtime-checked .pyc would never match. The interpreter that the FMU requires (ENTRY) loads
+    them instead of compiling ~18 modules per FMU at each load (and where bytecode is not
+    written, PYTHONDONTWRITEBYTECODE, at every load again); a .py edited after the build has
+    another hash and is compiled as before."""
+    import py_compile
+    from importlib.util import cache_from_source
+    for f in sorted(code.rglob("*.py")):
+        py_compile.compile(str(f), cfile=cache_from_source(str(f)), doraise=True,
+                           invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+
+
 def stage_fmu(model: str, script, root, modules=(), data_files=(), base=BASE) -> dict:
     """Stage the resources/ of one FMU into the folder root: the package (see the module doc),
     the entry module, slavemodule.txt, the data files. Returns {"resources", "package", "entry"}."""
@@ -227,6 +241,7 @@ def stage_fmu(model: str, script, root, modules=(), data_files=(), base=BASE) ->
         if parts:
             names.append(".".join(parts))
     names.sort(key=lambda n: (not n.startswith("pythonfmu"), n.count("."), n))
+    _byte_compile(code)
     (res / f"{entry}.py").write_text(ENTRY.format(
         model=model, version=swarm_fmu.__version__, build=build, pkg=pkg, pkg_dot=pkg + ".",
         entry_file=f"{entry}.py", pyver=tuple(sys.version_info[:2]), modules=names,
