@@ -182,15 +182,21 @@ def from_log(path):
 def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None):
     """The run's MCAP recorder: in a process of its own where a core is free for it
     (procs_policy.background_log), else in this one; the same bytes either way."""
+    from swarm_fmu.mcaplog.writer import McapRecorder
     from .procs_policy import background_log
+    args = dict(satellites=[s.name for s in scenario.satellites],
+                links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
+                metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
+                components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
     if background_log(plant):
-        from swarm_fmu.mcaplog.background import BackgroundRecorder as McapRecorder
-    else:
-        from swarm_fmu.mcaplog.writer import McapRecorder
-    return McapRecorder(Path(out), satellites=[s.name for s in scenario.satellites],
-                        links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
-                        metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
-                        components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
+        from swarm_fmu.mcaplog.background import BackgroundRecorder
+        try:
+            return BackgroundRecorder(Path(out), **args)
+        except McapWriteError:
+            raise
+        except OSError:                # no process could be made (EAGAIN, ENOMEM): in this one
+            pass
+    return McapRecorder(Path(out), **args)
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,

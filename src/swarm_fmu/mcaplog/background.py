@@ -71,7 +71,8 @@ class BackgroundRecorder:
     """McapRecorder's interface (write_step, close, the names), the work in a child process.
 
     Arguments: McapRecorder's. Raises what McapRecorder raises when the log cannot be created
-    (McapWriteError, ValueError for bad names), or OSError if no child can be made."""
+    (McapWriteError, ValueError for bad names), or a plain OSError if no process can be made
+    (the caller then records in process: runner.assemble.open_recorder)."""
 
     def __init__(self, path, satellites, links=(), **kwargs):
         r, w = os.pipe()
@@ -81,7 +82,12 @@ class BackgroundRecorder:
             fcntl.fcntl(w, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         except (ImportError, AttributeError, OSError):   # the default 64 KiB is fine too
             pass
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:                # EAGAIN, ENOMEM: nothing made, nothing left open
+            for fd in (r, w, rr, rw):
+                os.close(fd)
+            raise
         if pid == 0:                   # the child: never returns
             _child(r, rw, (path, satellites, links), kwargs, keep={r, rw})
         os.close(r)

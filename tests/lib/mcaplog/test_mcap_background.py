@@ -6,7 +6,6 @@ once, in this process; a write error in the child raised here and the log salvag
 process; the simulating process killed without closing: the child finishes the log as failed;
 no inherited descriptor kept open; the policy that picks it (procs_policy.background_log)."""
 import errno
-import json
 import os
 import signal
 import subprocess
@@ -185,29 +184,3 @@ def test_the_child_holds_no_other_descriptor(tmp_path, swarm):
     finally:
         os.close(r)
         rec.close()
-
-
-def test_policy(monkeypatch):
-    from swarm_fmu_runner.procs_policy import background_log
-
-    class P:
-        processes = 2
-    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
-    assert background_log(None, cpus=2, threads=1) is True
-    assert background_log(None, cpus=1, threads=1) is False      # no core to spare
-    assert background_log(P(), cpus=2, threads=1) is False       # the plant's processes take both
-    assert background_log(P(), cpus=4, threads=1) is True
-    assert background_log(None, cpus=8, threads=2) is False      # another thread: never fork
-    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "0")
-    assert background_log(None, cpus=8, threads=1) is False
-    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "1")
-    assert background_log(None, cpus=1, threads=1) is True
-    assert background_log(None, cpus=8, threads=2) is False      # not even when asked
-    stop = threading.Event()
-    t = threading.Thread(target=stop.wait)
-    t.start()
-    try:                                                          # counted by default
-        assert background_log(None, cpus=8) is False
-    finally:
-        stop.set()
-        t.join()

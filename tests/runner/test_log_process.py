@@ -1,0 +1,60 @@
+"""Which runs write their MCAP in a process of its own (procs_policy.background_log, used by
+assemble.open_recorder), and the fallback to the in-process recorder when no process can be made.
+The recorder itself: tests/lib/mcaplog/test_mcap_background.py."""
+import errno
+import os
+import sys
+import threading
+
+import pytest
+
+from swarm_fmu.mcaplog import McapRecorder
+from swarm_fmu.mcaplog.background import BackgroundRecorder
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork: Linux only")
+
+
+def test_policy(monkeypatch):
+    from swarm_fmu_runner.procs_policy import background_log
+
+    class P:
+        processes = 2
+    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
+    assert background_log(None, cpus=2, threads=1) is True
+    assert background_log(None, cpus=1, threads=1) is False      # no core to spare
+    assert background_log(P(), cpus=2, threads=1) is False       # the plant's processes take both
+    assert background_log(P(), cpus=4, threads=1) is True
+    assert background_log(None, cpus=8, threads=2) is False      # another thread: never fork
+    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "0")
+    assert background_log(None, cpus=8, threads=1) is False
+    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "1")
+    assert background_log(None, cpus=1, threads=1) is True
+    assert background_log(None, cpus=8, threads=2) is False      # not even when asked
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:                                                          # counted by default
+        assert background_log(None, cpus=8) is False
+    finally:
+        stop.set()
+        t.join()
+
+
+def test_no_process_to_be_had_the_log_is_written_in_process(tmp_path, monkeypatch, paper):
+    """fork failing (EAGAIN): no descriptor left open, and the run's recorder is the in-process one."""
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.assemble import open_recorder
+    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: True)
+
+    def no_fork():
+        raise BlockingIOError(errno.EAGAIN, "Resource temporarily unavailable")
+    monkeypatch.setattr(os, "fork", no_fork)
+    before = set(os.listdir("/proc/self/fd"))
+    with pytest.raises(BlockingIOError):
+        BackgroundRecorder(tmp_path / "x.mcap", ("a",), ())
+    assert set(os.listdir("/proc/self/fd")) <= before
+    sc = load_scenario(paper, ["simulation.t_end=0.05"])
+    rec = open_recorder(sc, tmp_path / "y.mcap", "direct")
+    assert type(rec) is McapRecorder
+    rec.close("ok")
