@@ -29,11 +29,10 @@ RING = ROOT / "scenarios" / "ring-64.yaml"
 
 
 def one(n, processes, t_end, tmp):
-    from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.network.make import make_network
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S
-    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
     sim = sc.simulation
@@ -41,9 +40,7 @@ def one(n, processes, t_end, tmp):
     plant, net = make_plant(sc, "fmu", processes=processes), make_network(sc)
     build = time.perf_counter() - t0
     try:
-        rec = McapRecorder(Path(tmp) / f"ring{n}-{processes}.mcap", satellites=[s.name for s in sc.satellites],
-                           links=[(lk.sender_name, lk.receiver_name) for lk in sc.network.links],
-                           pairs=S.selected_pair_names(sc))
+        rec = open_recorder(sc, Path(tmp) / f"ring{n}-{processes}.mcap", "fmu", plant=plant)   # as swarm-run does
         sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), S.SummarySink(sc)]
         t0 = time.perf_counter()
         run(sc, plant, net, sinks)

@@ -37,20 +37,17 @@ class _Timed:
 
 
 def one(n, t_end, tmp, sinks_on=True):
-    from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S
     from swarm_fmu.network.make import make_network
-    from swarm_fmu_runner.assemble import make_plant
+    from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
     sim = sc.simulation
     t0 = time.perf_counter()
     plant, net = make_plant(sc, "fmu"), make_network(sc)
     build = time.perf_counter() - t0
-    rec = McapRecorder(Path(tmp) / f"ring{n}.mcap", satellites=[s.name for s in sc.satellites],
-                       links=[(lk.sender_name, lk.receiver_name) for lk in sc.network.links],
-                       pairs=S.selected_pair_names(sc))   # output.pairs: "links" above 16 satellites
+    rec = open_recorder(sc, Path(tmp) / f"ring{n}.mcap", "fmu", plant=plant)   # as swarm-run does (its own process where a core is free)
     summary = S.SummarySink(sc)
     timed = S.pair_angles_deg = _Timed(_ORIGINAL.setdefault("pairs", S.pair_angles_deg))
     sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary] if sinks_on else []

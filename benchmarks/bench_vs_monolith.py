@@ -10,7 +10,8 @@ assertion). Then, interleaved and repeated (medians):
     (benchmarks/bench_fmi_floor.py);
   * ring (scenarios/ring-64.yaml, satellites.generate.count = N), FMU engine, the master loop
     with the sinks swarm-run uses, wall per simulated second, N = 4, 64, 256;
-  * the MCAP share: the paper's master loop (FMU engine) with and without the MCAP sink;
+  * the MCAP share: the paper's master loop (FMU engine, 100 s) with and without the MCAP sink,
+    the recorder chosen as swarm-run chooses it (assemble.open_recorder);
   * ring N = 256 with --processes 2 against 1 (bench_processes.py);
   * peak RSS of the direct engine at t_end 100 and 1000 s (bench_memory.py);
   * Basilisk's two loops (bench_basilisk.py), in the whole-process round, where bsk is installed.
@@ -76,12 +77,13 @@ def whole_process(repeats, tmp):
     return {k: statistics.median(v) for k, v in got.items()}
 
 
-def logging_share(repeats, tmp, t_end=20.0):
+def logging_share(repeats, tmp, t_end=100.0):
     """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, the
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
-    where a core is free). Medians of: the loop's wall time (recorder opened and closed inside),
-    the CPU time this process spends in the sink and the close, and the CPU time of the log's
-    own process (0 when the log is written in process)."""
+    where a core is free); from opening the log to closing it. Medians of: the wall time, this
+    process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
+    time inside the sink and the close, and the CPU time of the log's own process (0 in process).
+    Returns the shares of the run with the log: wall, CPU of this process, sink, log process."""
     import resource
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu.network.make import make_network
@@ -94,38 +96,42 @@ def logging_share(repeats, tmp, t_end=20.0):
     def children_cpu():
         r = resource.getrusage(resource.RUSAGE_CHILDREN)
         return r.ru_utime + r.ru_stime
-    on, off, inside = [], [], []
+    got = {True: [], False: []}
     kind = None
     for i in range(repeats):
-        for log, bucket in ((True, on), (False, off)):
+        for log in (True, False):
             plant, net = make_plant(sc, "fmu"), make_network(sc)
             sinks, spent = [], [0.0]
-            t0 = time.perf_counter()
-            k0 = children_cpu()
+            t0, c0, k0 = time.perf_counter(), time.process_time(), children_cpu()
             if log:
                 rec = open_recorder(sc, Path(tmp) / f"x{i}.mcap", "fmu", plant=plant)
                 kind = type(rec).__name__
                 sink, clock = McapSink(rec, sim.log_every, sim.n_steps), time.process_time
 
                 def timed(*a, sink=sink, clock=clock, spent=spent):
-                    c0 = clock()
+                    c = clock()
                     sink(*a)
-                    spent[0] += clock() - c0
+                    spent[0] += clock() - c
                 sinks = [timed]
-            c0 = time.process_time()
             run(sc, plant, net, sinks)
             c1 = time.process_time()
             if log:
                 rec.close("ok")
-            bucket.append(time.perf_counter() - t0)
-            if log:
-                inside.append((spent[0] + time.process_time() - c1, c1 - c0 - spent[0], children_cpu() - k0))
+            got[log].append((time.perf_counter() - t0, time.process_time() - c0,
+                             spent[0] + time.process_time() - c1, children_cpu() - k0))
             plant.close()
-    a, b = statistics.median(on), statistics.median(off)
-    mcap = statistics.median(x for x, _, _ in inside)
-    loop = statistics.median(y for _, y, _ in inside)
-    child = statistics.median(z for _, _, z in inside)
-    return a, b, mcap / (mcap + loop), child / (mcap + loop), kind
+    med = {log: [statistics.median(r[j] for r in rows) for j in range(4)] for log, rows in got.items()}
+    (w1, c1, sink, child), (w0, c0, _, _) = med[True], med[False]
+    return {"wall": (w1, w0), "cpu": (c1, c0), "share_wall": (w1 - w0) / w1, "share_cpu": (c1 - c0) / c1,
+            "sink": sink / c1, "child": child / c1, "kind": kind}
+
+
+def logging_row(lg) -> tuple[str, bool]:
+    (w1, w0), (c1, c0) = lg["wall"], lg["cpu"]
+    text = (f"{100 * lg['share_wall']:.1f} % by wall time ({w1:.2f} vs {w0:.2f} s without the MCAP sink), "
+            f"{100 * lg['share_cpu']:.1f} % by this process's CPU time ({c1:.2f} vs {c0:.2f} s); in the sink and "
+            f"close {100 * lg['sink']:.1f} %; the log's own process {100 * lg['child']:.1f} % more, on the other core")
+    return text, lg["share_wall"] <= 0.05 and lg["share_cpu"] <= 0.05
 
 
 def ring(repeats, tmp, sizes):
@@ -164,11 +170,10 @@ def main(argv=None):
     R = args.repeats
     if args.only == "logging":
         with tempfile.TemporaryDirectory() as tmp:
-            on, off, cpu, child, kind = logging_share(R, tmp, 10.0 if args.quick else 20.0)
-        print(f"MCAP logging share (paper, FMU engine, master loop, {kind}, medians of {R}, interleaved): "
-              f"{100 * (on - off) / on:.1f} % ({on:.3f} s vs {off:.3f} s without the MCAP sink); "
-              f"CPU time in the sink and close: {100 * cpu:.1f} % of the run's; in the log's process:"
-              f" {100 * child:.1f} %; target <= 5 %")
+            lg = logging_share(R, tmp, 20.0 if args.quick else 100.0)
+        text, ok = logging_row(lg)
+        print(f"MCAP logging share (paper, FMU engine, master loop, {lg['kind']}, medians of {R}, interleaved): "
+              f"{text}; target <= 5 %: {'PASS' if ok else 'FAIL'}")
         return 0
     err = check_monolith()
     print(f"monolith vs direct engine, paper.yaml first 5 s: max |difference| = {err:.2g} (<= 1e-9)")
@@ -177,7 +182,7 @@ def main(argv=None):
         wp = whole_process(R, tmp)
         fl = bench_fmi_floor.measure(R)
         rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
-        log_on, log_off, log_cpu, log_child, log_kind = logging_share(R, tmp, 10.0 if args.quick else 20.0)
+        lg = logging_share(max(R, 5), tmp, 20.0 if args.quick else 100.0)
         mem = memory_flat(tmp)
         pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
     load1 = os.getloadavg()
@@ -218,11 +223,9 @@ def main(argv=None):
             f"{wp['direct'] / wp['bsk_cpp']:.2f}x", "< 1x", wp["direct"] < wp["bsk_cpp"])
     else:
         print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1`) | | |")
-    share = (log_on - log_off) / log_on
-    row(f"MCAP logging share of the run (paper, FMU engine, master loop; {log_kind})",
-        f"{100 * share:.1f} % ({log_on:.2f} s vs {log_off:.2f} s without the MCAP sink; CPU time in the sink "
-        f"and close: {100 * log_cpu:.1f} % of the run's, in the log's own process {100 * log_child:.1f} %)",
-        "<= 5 %", share <= 0.05)
+    text, ok = logging_row(lg)
+    row(f"MCAP logging share of the run (paper, FMU engine, master loop, medians of {max(R, 5)}; {lg['kind']})",
+        text, "<= 5 %", ok)
     print()
     print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['floor']['get']:.2f}, set {fl['floor']['set']:.2f}, "
           f"doStep {fl['floor']['doStep']:.2f} µs; FMU engine: {fl['calls'] / fl['n_sats']:.2f} calls per "
