@@ -10,7 +10,7 @@ assertion). Then, interleaved and repeated (medians):
     (benchmarks/bench_fmi_floor.py);
   * ring (scenarios/ring-64.yaml, satellites.generate.count = N), FMU engine, the master loop
     with the sinks swarm-run uses, wall per simulated second, N = 4, 64, 256;
-  * the MCAP share: the paper's master loop (FMU engine, 100 s) with and without the MCAP sink,
+  * the MCAP share: the paper's master loop (FMU engine, 100 s, summary sink) with and without the MCAP sink,
     the recorder chosen as swarm-run chooses it (assemble.open_recorder);
   * ring N = 256 with --processes 2 against 1 (bench_processes.py);
   * peak RSS of the direct engine at t_end 100 and 1000 s (bench_memory.py);
@@ -78,7 +78,8 @@ def whole_process(repeats, tmp):
 
 
 def logging_share(repeats, tmp, t_end=100.0):
-    """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, the
+    """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, both
+    with the run summary's sink (as swarm-run runs it: what the log adds to the run), the
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
     where a core is free); from opening the log to closing it. Medians of: the wall time, this
     process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
@@ -89,7 +90,7 @@ def logging_share(repeats, tmp, t_end=100.0):
     from swarm_fmu.network.make import make_network
     from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
-    from swarm_fmu_runner.sinks import McapSink
+    from swarm_fmu_runner.sinks import McapSink, SummarySink
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
     sim = sc.simulation
 
@@ -101,7 +102,7 @@ def logging_share(repeats, tmp, t_end=100.0):
     for i in range(repeats):
         for log in (True, False):
             plant, net = make_plant(sc, "fmu"), make_network(sc)
-            sinks, spent = [], [0.0]
+            sinks, spent = [SummarySink(sc, keep_series=False)], [0.0]     # as swarm-run: always
             t0, c0, k0 = time.perf_counter(), time.process_time(), children_cpu()
             if log:
                 rec = open_recorder(sc, Path(tmp) / f"x{i}.mcap", "fmu", plant=plant)
@@ -112,7 +113,7 @@ def logging_share(repeats, tmp, t_end=100.0):
                     c = clock()
                     sink(*a)
                     spent[0] += clock() - c
-                sinks = [timed]
+                sinks.insert(0, timed)
             run(sc, plant, net, sinks)
             c1 = time.process_time()
             if log:
