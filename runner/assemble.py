@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_fmu.mcaplog.writer import McapWriteError
+from swarm_fmu.mcaplog.recovery import McapWriteError
 from swarm_fmu.network.make import make_network
 from swarm_fmu.wiring.check import FmuInterfaceError
 
@@ -179,10 +179,10 @@ def from_log(path):
     return sc, meta.get("engine", "fmu"), extra
 
 
-def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None):
+def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None, started=None):
     """The run's MCAP recorder: in a process of its own where a core is free for it
-    (procs_policy.background_log), else in this one; the same bytes either way."""
-    from swarm_fmu.mcaplog.writer import McapRecorder
+    (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
+    in this one; the same bytes either way."""
     from .procs_policy import background_log
     args = dict(satellites=[s.name for s in scenario.satellites],
                 links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
@@ -191,12 +191,29 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     if background_log(plant):
         from swarm_fmu.mcaplog.background import BackgroundRecorder
         try:
-            return BackgroundRecorder(Path(out), **args)
+            return (started or BackgroundRecorder.start()).open(Path(out), **args)
         except McapWriteError:
             raise
         except OSError:                # no process could be made (EAGAIN, ENOMEM): in this one
             pass
+    elif started is not None:
+        started.discard()
+    from swarm_fmu.mcaplog.writer import McapRecorder
     return McapRecorder(Path(out), **args)
+
+
+def start_log(out) -> object | None:
+    """The log's own process forked now, before the plant is made (a smaller process to fork,
+    and the writer imported there while the FMUs load here); None where the log will be written
+    in this process. open_recorder(started=...) opens it; .discard() ends it unused."""
+    from .procs_policy import background_log
+    if out is None or not background_log(None):
+        return None
+    from swarm_fmu.mcaplog.background import BackgroundRecorder
+    try:
+        return BackgroundRecorder.start()
+    except OSError:
+        return None
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
@@ -206,13 +223,16 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     written then). ``plant``: a ready plant to use (the sweep's pooled one); it is closed at
     the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
     t0 = time.perf_counter()
+    started = start_log(out) if plant is None else None
     try:
         network = make_network(scenario)
         if plant is None:
             plant = make_plant(scenario, engine, fmu_dir)
-    except FmuInterfaceError:          # the scenario's FMUs do not fit: a usage error (exit 2)
-        raise
-    except Exception as e:
+    except BaseException as e:
+        if started is not None:
+            started.discard()
+        if isinstance(e, FmuInterfaceError) or not isinstance(e, Exception):
+            raise                      # the scenario's FMUs do not fit (exit 2), or an interrupt
         if plant is not None:
             plant.close()
         raise SetupError(str(e)) from e
@@ -220,12 +240,14 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     rec = None
     try:
         if out is not None:
-            rec = open_recorder(scenario, out, engine, extra_meta, plant)
+            rec = open_recorder(scenario, out, engine, extra_meta, plant, started)
     except McapWriteError as e:        # the log cannot even be created: nothing was run
         plant.close()
         return Outcome("failed", write_error_message(e), summary, None,
                        time.perf_counter() - t0, write_error=e)
     except BaseException:
+        if started is not None:
+            started.discard()          # a no-op once it opened (or failed to open) the log
         plant.close()
         raise
     sinks = ([McapSink(rec, scenario.simulation.log_every, scenario.simulation.n_steps,

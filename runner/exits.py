@@ -55,7 +55,7 @@ def check_output(out, inputs=(), what: str = "the log", shown=None) -> str | Non
     not one of ``inputs`` ((file, what it is), e.g. input_files()) (nor are its .failed / .interrupted names), not a folder or other
     non-regular file, and a file of its name can be created where it goes (tried and removed:
     /proc, a read-only or immutable folder, a name too long). Creates nothing that stays."""
-    from swarm_fmu.mcaplog.writer import probe_path
+    from swarm_fmu.mcaplog.recovery import probe_path
     out = Path(out)
     where_to = shown if shown is not None else out
     for target in (out, out.with_name(f"{out.stem}.failed.mcap"), out.with_name(f"{out.stem}.interrupted.mcap")):

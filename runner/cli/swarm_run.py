@@ -138,7 +138,7 @@ def _preload():
     """What loading and running a scenario imports (see _held)."""
     import numpy  # noqa: F401
     import swarm_fmu.scenario.loader  # noqa: F401
-    import swarm_fmu.mcaplog.writer  # noqa: F401
+    import swarm_fmu.mcaplog.recovery  # noqa: F401 (the writer: where the log is opened)
     import swarm_fmu.wiring.check  # noqa: F401
     from .. import assemble, exits, master, signals  # noqa: F401
 
@@ -262,7 +262,7 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
     """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code.
     ``processes`` > 1: the FMU engine's plant over that many processes (runner/plant_procs.py)."""
     from pathlib import Path
-    from swarm_fmu.mcaplog.writer import clean_stale_parts
+    from swarm_fmu.mcaplog.recovery import clean_stale_parts
     from swarm_fmu.wiring.check import FmuInterfaceError
     from .. import exits
     from ..assemble import SetupError, execute as execute_run

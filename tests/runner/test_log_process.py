@@ -58,3 +58,38 @@ def test_no_process_to_be_had_the_log_is_written_in_process(tmp_path, monkeypatc
     rec = open_recorder(sc, tmp_path / "y.mcap", "direct")
     assert type(rec) is McapRecorder
     rec.close("ok")
+
+
+def test_started_and_discarded_creates_nothing(tmp_path):
+    rec = BackgroundRecorder.start()
+    pid = rec._pid
+    rec.discard()
+    assert not os.path.exists(f"/proc/{pid}")                   # reaped
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(RuntimeError):
+        rec.open(tmp_path / "x.mcap", ("a",), ())
+
+
+PROBE = r"""
+import sys, threading
+from pathlib import Path
+from swarm_fmu.scenario.loader import load_scenario
+from swarm_fmu_runner.assemble import execute
+sc = load_scenario(sys.argv[1], ["simulation.t_end=0.5"])
+res = execute(sc, Path(sys.argv[2]), "direct")
+print(res.status, threading.active_count(), "mcap.writer" in sys.modules, "orjson" in sys.modules)
+"""
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="one core: the log is written in process")
+def test_a_run_with_its_log_process_never_loads_the_writer_here(tmp_path, paper):
+    """The simulating process forks the log's process before the plant is made and imports
+    neither mcap's writer nor orjson (about 35 ms of its start-up): the child does."""
+    import subprocess
+    env = {k: v for k, v in os.environ.items() if k != "SWARM_FMU_LOG_PROCESS"}
+    p = subprocess.run([sys.executable, "-c", PROBE, str(paper), str(tmp_path / "r.mcap")], capture_output=True,
+                       text=True, timeout=120, env=env)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["ok", "1", "False", "False"]
+    from swarm_fmu.mcaplog import read_metadata
+    assert read_metadata(tmp_path / "r.mcap")["swarm_fmu_status"]["steps"] == 6

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from ..analysis import pair_angles_deg
 from .recovery import McapWriteError
-from .writer import _STATE_FLOATS, LinkColumns, McapRecorder
+from .links import STATE_FLOATS, LinkColumns
 
 _LEN = struct.Struct("<I")
 PIPE_BYTES = 1 << 20            #: the step pipe's capacity asked for (Linux F_SETPIPE_SZ)
@@ -70,11 +70,24 @@ def _write_all(fd: int, data: bytes):
 class BackgroundRecorder:
     """McapRecorder's interface (write_step, close, the names), the work in a child process.
 
-    Arguments: McapRecorder's. Raises what McapRecorder raises when the log cannot be created
-    (McapWriteError, ValueError for bad names), or a plain OSError if no process can be made
-    (the caller then records in process: runner.assemble.open_recorder)."""
+    ``BackgroundRecorder(path, satellites, links, **kw)``: McapRecorder's arguments. Or in two
+    steps, ``BackgroundRecorder.start()`` (the process forked now, e.g. before the FMUs are
+    loaded, while it imports the writer) and then ``.open(path, satellites, links, **kw)``;
+    ``.discard()`` ends a started one that is not opened. Raises what McapRecorder raises when
+    the log cannot be created (McapWriteError, ValueError for bad names), or a plain OSError if
+    no process can be made (the caller then records in process: runner.assemble.open_recorder)."""
 
     def __init__(self, path, satellites, links=(), **kwargs):
+        self._start()
+        self.open(path, satellites, links, **kwargs)
+
+    @classmethod
+    def start(cls) -> "BackgroundRecorder":
+        self = cls.__new__(cls)
+        self._start()
+        return self
+
+    def _start(self):
         r, w = os.pipe()
         rr, rw = os.pipe()
         try:
@@ -89,26 +102,46 @@ class BackgroundRecorder:
                 os.close(fd)
             raise
         if pid == 0:                   # the child: never returns
-            _child(r, rw, (path, satellites, links), kwargs, keep={r, rw})
+            _child(r, rw, keep={r, rw})
         os.close(r)
         os.close(rw)
         self._pid, self._w, self._r = pid, w, os.fdopen(rr, "rb")
         self._poll = select.poll()
         self._poll.register(rr, select.POLLIN)
-        self._closed, self._final, self._error = False, None, None
+        self._closed, self._final, self._error, self._opened = False, None, None, False
         self._buf = bytearray()
         self._steps, self._last_t = 0, None
-        got = self._answer()
+
+    def open(self, path, satellites, links=(), **kwargs):
+        """Make the log (McapRecorder's arguments) in the started process; waits for it."""
+        if self._opened or self._closed:
+            raise RuntimeError("the log's process has opened its log already")
+        self._opened = True
+        try:
+            self._send(("open", (path, satellites, links), kwargs))
+            got = self._answer()
+        except McapWriteError:
+            got = {}
         if "ready" not in got:
+            self._closed = True
             self._end()
             if "value_error" in got:
                 raise ValueError(got["value_error"])
-            raise _error(got["error"]) if "error" in got else RuntimeError(f"the log's process: {got}")
+            if "error" in got:
+                raise _error(got["error"])
+            raise OSError(0, f"the log's process could not open the log: {got or 'it ended'}")
         r = got["ready"]
         self._path, self._part = Path(r["path"]), Path(r["part"])
         self._satellites, self._pair_names = tuple(r["satellites"]), tuple(r["pairs"])
         self._links = tuple(tuple(lk) for lk in r["links"])
         self.stale_parts = [(Path(a), None if b is None else Path(b), n) for a, b, n in r["stale_parts"]]
+        return self
+
+    def discard(self):
+        """End a started process that opened no log (it creates nothing)."""
+        if not self._opened and not self._closed:
+            self._closed = True
+            self._end()
 
     # -- McapRecorder's interface ------------------------------------------------------------
 
@@ -173,6 +206,7 @@ class BackgroundRecorder:
         return self
 
     def __exit__(self, exc_type, exc, tb):
+        from .writer import McapRecorder
         return McapRecorder.__exit__(self, exc_type, exc, tb)
 
     # -- the pipe ----------------------------------------------------------------------------
@@ -229,9 +263,10 @@ class BackgroundRecorder:
 
 # ---- the child ---------------------------------------------------------------------------------
 
-def _child(r: int, rw: int, args, kwargs, keep):
-    """The log's process: make the recorder, write every step it is sent, close when told or
-    when the pipe ends. Leaves by os._exit: no atexit handler, no inherited buffer flushed."""
+def _child(r: int, rw: int, keep):
+    """The log's process: import the writer, make the recorder when told to (``open``), write
+    every step it is sent, close when told or when the pipe ends. Leaves by os._exit: no atexit
+    handler, no inherited buffer flushed."""
     try:
         for s in _SIGNALS:             # the simulating process says when the log ends
             signal.signal(s, signal.SIG_IGN)
@@ -241,10 +276,16 @@ def _child(r: int, rw: int, args, kwargs, keep):
                     os.close(fd)
                 except OSError:
                     pass
+        from .writer import McapRecorder  # here, not in the simulating process
         out = os.fdopen(rw, "w", buffering=1)
+        inp = os.fdopen(r, "rb", buffering=1 << 16)
 
         def say(**what):
             out.write(json.dumps(what) + "\n")
+        msg = _frame(inp)
+        if msg is None or msg[0] != "open":   # discarded before it opened a log
+            os._exit(0)
+        _, args, kwargs = msg
         try:
             rec = McapRecorder(*args, **kwargs)
         except McapWriteError as e:
@@ -256,24 +297,31 @@ def _child(r: int, rw: int, args, kwargs, keep):
         say(ready={"path": str(rec.path), "part": str(rec.part_path), "satellites": list(rec.satellites),
                    "links": [list(lk) for lk in rec.links], "pairs": list(rec.pair_names),
                    "stale_parts": [(str(a), None if b is None else str(b), n) for a, b, n in rec.stale_parts]})
-        _serve(os.fdopen(r, "rb", buffering=1 << 16), rec, say)
+        _serve(inp, rec, say)
     except BaseException:              # noqa: BLE001 - the child must never return into the caller's code
         pass
     finally:
         os._exit(0)
 
 
+def _frame(inp):
+    """The next message on the pipe, None at its end."""
+    head = inp.read(4)
+    if len(head) < 4:
+        return None
+    return pickle.loads(inp.read(_LEN.unpack(head)[0]))
+
+
 def _serve(inp, rec: McapRecorder, say):
     pairs, failed = None, False
     while True:
-        head = inp.read(4)
-        if len(head) < 4:              # the simulating process is gone without closing
+        msg = _frame(inp)
+        if msg is None:                # the simulating process is gone without closing
             try:
                 rec.close("failed", ORPHANED)
             except McapWriteError:
                 pass
             return
-        msg = pickle.loads(inp.read(_LEN.unpack(head)[0]))
         kind = msg[0]
         if kind == "step":
             if failed:
@@ -282,7 +330,7 @@ def _serve(inp, rec: McapRecorder, say):
             if columns:
                 links = LinkColumns(*links)
             if angles is None:
-                angles = pair_angles_deg([st[0:3] if len(st) == _STATE_FLOATS else st[0] for st in states], pairs)
+                angles = pair_angles_deg([st[0:3] if len(st) == STATE_FLOATS else st[0] for st in states], pairs)
             try:
                 rec.write_step(t, states, reference, angles, links, extras)
             except McapWriteError as e:

@@ -16,7 +16,6 @@ import operator
 import os
 from itertools import chain
 from pathlib import Path
-from typing import NamedTuple
 
 from orjson import dumps as _dumps
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
@@ -24,21 +23,11 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 from .. import __version__
 from . import chunk, recovery
 from . import schemas as S
+from .links import STATE_FLOATS as _STATE_FLOATS, LinkColumns
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
 from .tf import layout, mrp_to_quat_xyzw
 
 STATUSES = ("ok", "failed", "interrupted")
-_STATE_FLOATS = 22         #: a /sat/<name>/state message's floats
-
-
-class LinkColumns(NamedTuple):
-    """write_step's links as columns over the recorder's links (sequences or numpy arrays)."""
-    delay_s: object
-    weight: object
-    active: object
-    clamped: object
-    lost: object
-    held: object
 
 
 METADATA_NAME = "swarm_fmu"
