@@ -95,8 +95,11 @@ def start(address=None, workers=2):
         # keeps what finished and shuts the cluster down), not a traceback in every worker
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
+            # the workers' own log records stay silent below CRITICAL: a heartbeat that fails while
+            # the cluster shuts down after Ctrl-C printed an ERROR with a traceback (seen once in
+            # the suite, under load); what goes wrong in a run is its row, a worker lost a line
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
         except Exception as exc:
             raise Unreachable(f"cannot start a LocalCluster of {workers} worker(s): {exc}") from None
         finally:
