@@ -88,7 +88,7 @@ def logging_share(repeats, tmp, t_end=100.0):
     import resource
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu.network.make import make_network
-    from swarm_fmu_runner.assemble import make_plant, open_recorder
+    from swarm_fmu_runner.assemble import make_plant, open_recorder, start_log
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import McapSink, SummarySink
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
@@ -101,11 +101,13 @@ def logging_share(repeats, tmp, t_end=100.0):
     kind = None
     for i in range(repeats):
         for log in (True, False):
+            path = Path(tmp) / f"x{i}.mcap"
+            started = start_log(path) if log else None   # as execute(): forked before the plant is made
             plant, net = make_plant(sc, "fmu"), make_network(sc)
             sinks, spent = [SummarySink(sc, keep_series=False)], [0.0]     # as swarm-run: always
             t0, c0, k0 = time.perf_counter(), time.process_time(), children_cpu()
             if log:
-                rec = open_recorder(sc, Path(tmp) / f"x{i}.mcap", "fmu", plant=plant)
+                rec = open_recorder(sc, path, "fmu", plant=plant, started=started)
                 kind = type(rec).__name__
                 sink, clock = McapSink(rec, sim.log_every, sim.n_steps), time.process_time
 
