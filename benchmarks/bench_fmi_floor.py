@@ -166,19 +166,23 @@ def floor_subprocess(repeats):
 
 
 def measure(repeats=5):
-    fl = floor_subprocess(repeats)
+    """The floor and both engines' loops in every round (floor, FMU, direct; interleaved), so that
+    each round's FMI cost is compared with the floor measured beside it: on a machine whose speed
+    drifts over minutes, a floor measured apart from the loops moved the ratio by half."""
     own = ours(repeats)
     counts, n_sats = calls_per_step()
-    fmu, direct = [], []
-    for _ in range(repeats):                                  # interleaved A/B
-        fmu.append(loop_per_step("fmu", 1))
-        direct.append(loop_per_step("direct", 1))
-    fmu, direct = statistics.median(fmu), statistics.median(direct)
     calls = sum(counts.values())
+    rounds = []
+    for _ in range(repeats):
+        fl = floor_subprocess(1)
+        fmu, direct = loop_per_step("fmu", 1), loop_per_step("direct", 1)
+        rounds.append((fl, fmu, direct, (fmu - direct) / sum(counts[k] * fl[k] for k in counts)))
+    fl = {k: statistics.median(r[0][k] for r in rounds) for k in rounds[0][0]}
+    fmu, direct = statistics.median(r[1] for r in rounds), statistics.median(r[2] for r in rounds)
     floor_step = sum(counts[k] * fl[k] for k in counts)
     return {"floor": fl, "ours": own, "counts": counts, "n_sats": n_sats, "calls": calls, "fmu_us": fmu,
-            "direct_us": direct, "floor_step_us": floor_step,
-            "per_call_us": (fmu - direct) / calls}
+            "direct_us": direct, "floor_step_us": floor_step, "per_call_us": (fmu - direct) / calls,
+            "ratio": statistics.median(r[3] for r in rounds)}
 
 
 def report(m):
@@ -194,7 +198,7 @@ def report(m):
     print(f"  master loop (no sinks): FMU {m['fmu_us']:.0f} µs/step, direct {m['direct_us']:.0f} µs/step; "
           f"FMI adds {m['fmu_us'] - m['direct_us']:.0f} µs = {m['per_call_us']:.2f} µs per call; "
           f"floor x calls = {m['floor_step_us']:.0f} µs "
-          f"({(m['fmu_us'] - m['direct_us']) / m['floor_step_us']:.2f}x the floor; target <= 1.10x)")
+          f"(median of the rounds: {m['ratio']:.2f}x the floor measured beside them; target <= 1.10x)")
 
 
 def main(argv=None):

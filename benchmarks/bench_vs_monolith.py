@@ -203,8 +203,9 @@ def main(argv=None):
     row("FMU engine / direct engine",
         f"{wp['fmu'] / wp['direct']:.2f}x whole process; loop {fl['fmu_us']:.0f} vs {fl['direct_us']:.0f} µs/step: "
         f"FMI adds {extra:.0f} µs = {fl['calls']} calls x {fl['per_call_us']:.2f} µs "
-        f"(floor x calls {fl['floor_step_us']:.0f} µs)",
-        "FMI adds <= floor x calls + 10 %", extra <= 1.1 * fl["floor_step_us"])
+        f"(floor x calls {fl['floor_step_us']:.0f} µs; per round, against the floor measured beside it: "
+        f"{fl['ratio']:.2f}x)",
+        "FMI adds <= floor x calls + 10 %", fl["ratio"] <= 1.1)
     b = rg[4]["loop"]
     r256, r64 = rg[256]["loop"] / b, rg[64]["loop"] / b
     p = rg[256]
