@@ -93,3 +93,23 @@ def test_a_run_with_its_log_process_never_loads_the_writer_here(tmp_path, paper)
     assert p.stdout.split() == ["ok", "1", "False", "False"]
     from swarm_fmu.mcaplog import read_metadata
     assert read_metadata(tmp_path / "r.mcap")["swarm_fmu_status"]["steps"] == 6
+
+
+def test_a_log_process_that_dies_before_opening_falls_back_to_in_process(tmp_path, paper, monkeypatch):
+    """The started process gone before the log is opened (killed, failed to import): open()
+    raises a plain OSError and open_recorder writes the log in this process."""
+    import signal
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.assemble import open_recorder
+    assert BackgroundRecorder.start().close() is None          # never opened: ended, nothing made
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: True)
+    started = BackgroundRecorder.start()
+    os.kill(started._pid, signal.SIGKILL)
+    os.waitpid(started._pid, 0)
+    started._pid = os.getpid()           # reaped here already: _end must not wait for it again
+    monkeypatch.setattr(os, "waitpid", lambda pid, flags: (pid, 0))
+    sc = load_scenario(paper, ["simulation.t_end=0.05"])
+    rec = open_recorder(sc, tmp_path / "y.mcap", "direct", started=started)
+    assert type(rec) is McapRecorder
+    assert rec.close("ok") == tmp_path / "y.mcap"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["y.mcap"]

@@ -108,7 +108,7 @@ class BackgroundRecorder:
         self._pid, self._w, self._r = pid, w, os.fdopen(rr, "rb")
         self._poll = select.poll()
         self._poll.register(rr, select.POLLIN)
-        self._closed, self._final, self._error, self._opened = False, None, None, False
+        self._closed, self._final, self._error, self._opened, self._ready = False, None, None, False, False
         self._buf = bytearray()
         self._steps, self._last_t = 0, None
 
@@ -120,7 +120,7 @@ class BackgroundRecorder:
         try:
             self._send(("open", (path, satellites, links), kwargs))
             got = self._answer()
-        except McapWriteError:
+        except OSError:
             got = {}
         if "ready" not in got:
             self._closed = True
@@ -131,6 +131,7 @@ class BackgroundRecorder:
                 raise _error(got["error"])
             raise OSError(0, f"the log's process could not open the log: {got or 'it ended'}")
         r = got["ready"]
+        self._ready = True
         self._path, self._part = Path(r["path"]), Path(r["part"])
         self._satellites, self._pair_names = tuple(r["satellites"]), tuple(r["pairs"])
         self._links = tuple(tuple(lk) for lk in r["links"])
@@ -176,7 +177,11 @@ class BackgroundRecorder:
         self._last_t = t_ns
 
     def close(self, status: str = "ok", message: str | None = None) -> Path:
-        """McapRecorder.close, done by the child; waits for it."""
+        """McapRecorder.close, done by the child; waits for it. (Started, never opened: ends
+        the process, returns None.)"""
+        if not self._opened:
+            self.discard()
+            return None
         if self._closed:
             if self._error is not None and self._final is None:
                 raise self._error
@@ -225,6 +230,8 @@ class BackgroundRecorder:
         try:
             _write_all(self._w, data)
         except OSError as e:           # the child is gone (EPIPE)
+            if not self._ready:        # before its log exists: a plain OSError (open() says so)
+                raise OSError(e.errno, f"the log's process ended before opening the log: {e.strerror}") from None
             self._error = self._lost("writing", e)
             raise self._error from None
 
