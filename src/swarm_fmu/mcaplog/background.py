@@ -75,7 +75,11 @@ class BackgroundRecorder:
     loaded, while it imports the writer) and then ``.open(path, satellites, links, **kw)``;
     ``.discard()`` ends a started one that is not opened. Raises what McapRecorder raises when
     the log cannot be created (McapWriteError, ValueError for bad names), or a plain OSError if
-    no process can be made (the caller then records in process: runner.assemble.open_recorder)."""
+    no process can be made (the caller then records in process: runner.assemble.open_recorder).
+
+    Unlike McapRecorder, write_step does not check its arguments here: a step McapRecorder would
+    refuse (ValueError) is refused in the child, comes back as the McapWriteError (errno 0) of a
+    later write_step or of close, and the log ends ``failed``, saying so."""
 
     def __init__(self, path, satellites, links=(), **kwargs):
         self._start()
@@ -320,7 +324,7 @@ def _frame(inp):
 
 
 def _serve(inp, rec: McapRecorder, say):
-    pairs, failed = None, False
+    pairs, failed, refused = None, False, None
     while True:
         msg = _frame(inp)
         if msg is None:                # the simulating process is gone without closing
@@ -344,12 +348,14 @@ def _serve(inp, rec: McapRecorder, say):
                 failed = True
                 say(notice=_error_fields(e))
             except Exception as e:     # noqa: BLE001 - a bad step: said, and the log ends failed at close
-                failed = True
-                say(notice={"bug": f"write_step: {e!r}"})
+                failed, refused = True, f"write_step refused the step at t_ns = {t}: {e!r}"
+                say(notice={"bug": refused})
         elif kind == "pairs":
             pairs = msg[1]
         elif kind == "close":
             _, status, message = msg
+            if refused is not None:    # a step is missing: the log is not "ok", whatever the run says
+                status, message = "failed", f"{message}; {refused}" if message else refused
             try:
                 say(closed=str(rec.close(status, message=message)))
             except McapWriteError as e:

@@ -184,3 +184,22 @@ def test_the_child_holds_no_other_descriptor(tmp_path, swarm):
     finally:
         os.close(r)
         rec.close()
+
+
+def test_a_refused_step_comes_back_and_the_log_ends_failed(tmp_path, swarm):
+    rec = BackgroundRecorder(tmp_path / "r.mcap", swarm.SATS, swarm.LINKS)
+    for k in range(3):
+        rec.write_step(*swarm.step(k))
+    t, states, ref, pairs, links = swarm.step(3)
+    rec.write_step(t, states[:2], ref, pairs, links)          # a satellite short: McapRecorder's ValueError
+    deadline = time.monotonic() + 30
+    with pytest.raises(McapWriteError, match="refused the step at t_ns = 30000000"):
+        k = 4
+        while time.monotonic() < deadline:   # checked after each batch sent; the answer comes within moments
+            rec.write_step(*swarm.step(k))
+            k += 1
+            time.sleep(0.001)
+    final = rec.close("ok")
+    assert final == tmp_path / "r.failed.mcap"
+    st = read_metadata(final)["swarm_fmu_status"]
+    assert st["status"] == "failed" and "refused the step" in st["message"] and st["steps"] == 3
