@@ -4,13 +4,15 @@ compressed and written on another core while the simulation goes on.
 The simulating process forks a child when the recorder is opened (Linux; the caller checks
 that no other thread runs: runner.procs_policy.background_log). The child makes the
 McapRecorder and answers whether that worked, so a log that cannot be created fails here, at
-once, as it would in process. Then every ``write_step`` is one pickled frame down a pipe
-(about 10 us for paper.yaml's step; the child's McapRecorder does the rest, /pairs included:
+once, as it would in process. Then every ``write_step`` is one marshalled frame down a pipe
+(about 20 us for paper.yaml's step; the child's McapRecorder does the rest, /pairs included:
 ``measures_pairs``), and ``close`` waits for the child to finish the file. The bytes are the
 in-process recorder's: the same McapRecorder gets the same values, in the same order.
 
-What crosses: frames from this process to its own child (pickle: nothing else writes that
-pipe), and the child's answers back as JSON lines (McapWriteError's fields). A write error in
+What crosses: frames from this process to its own child, as ``marshal`` data of plain types
+only (str, int, float, bool, None, bytes, tuples, lists, dicts: the values are made plain here,
+floats with float() as McapRecorder does; unmarshalling builds no other object and runs no
+code), and the child's answers back as JSON lines (McapWriteError's fields). A write error in
 the child (disk full, ...) comes back as the McapWriteError of the next ``write_step`` (the
 child finished the chunks before it; up to a pipe's worth of steps later than in process) or of
 ``close``. If this process dies without closing (SIGKILL, a crash in an FMU), the child sees
@@ -19,8 +21,9 @@ the pipe end and finishes the log as ``<stem>.failed.mcap``, with every step it 
 from __future__ import annotations
 
 import json
+import marshal
+import operator
 import os
-import pickle
 import select
 import signal
 import struct
@@ -28,7 +31,7 @@ from pathlib import Path
 
 from ..analysis import pair_angles_deg
 from .recovery import McapWriteError
-from .links import STATE_FLOATS, LinkColumns
+from .links import STATE_FLOATS, LinkColumns, check_attachments, check_metadata
 
 _LEN = struct.Struct("<I")
 PIPE_BYTES = 1 << 20            #: the step pipe's capacity asked for (Linux F_SETPIPE_SZ)
@@ -50,6 +53,20 @@ def _error(d: dict) -> McapWriteError:
     e.kept = None if d["kept"] is None else Path(d["kept"])
     e.finalized, e.steps_kept, e.t_kept_ns = d["finalized"], d["steps_kept"], d["t_kept_ns"]
     return e
+
+
+def _plain(values, kind) -> list:
+    """A column as a list of plain ``kind`` values: a numpy array's tolist() (exact, and much
+    faster than converting its items one by one), else kind() of each item."""
+    return values.tolist() if type(values).__module__ == "numpy" else list(map(kind, values))
+
+
+def _plain_state(st) -> tuple:
+    """A state as plain floats, in its form: 22 flat, or McapRecorder's nested 8 (vectors and
+    theta_err_deg); a wrong shape stays wrong, for the child's McapRecorder to refuse."""
+    if len(st) == STATE_FLOATS:
+        return tuple(map(float, st))
+    return tuple(float(v) if not hasattr(v, "__len__") else tuple(map(float, v)) for v in st)
 
 
 def _write_all(fd: int, data: bytes):
@@ -121,8 +138,16 @@ class BackgroundRecorder:
         if self._opened or self._closed:
             raise RuntimeError("the log's process has opened its log already")
         self._opened = True
+        kwargs = dict(kwargs)
+        kwargs["metadata"] = check_metadata(kwargs.get("metadata"))      # McapRecorder's own checks
+        kwargs["attachments"] = check_attachments(kwargs.get("attachments", ()))
+        kwargs["components"] = [(str(t), [(str(b), int(n)) for b, n in fields])
+                                for t, fields in kwargs.get("components", ())]
+        if kwargs.get("pairs") is not None:
+            kwargs["pairs"] = [str(p) for p in kwargs["pairs"]]
+        args = (str(path), [str(x) for x in satellites], [tuple(map(str, lk)) for lk in links])
         try:
-            self._send(("open", (path, satellites, links), kwargs))
+            self._send(("open", args, kwargs))
             got = self._answer()
         except OSError:
             got = {}
@@ -161,7 +186,7 @@ class BackgroundRecorder:
     def measures_pairs(self, pairs):
         """From now on write_step may pass ``pairs=None``: the child computes theta_ij from the
         states' sigma_BN (pair_angles_deg over ``pairs``: (i, j) indexes, None for every pair)."""
-        self._send(("pairs", None if pairs is None else [tuple(p) for p in pairs]))
+        self._send(("pairs", None if pairs is None else [tuple(map(int, p)) for p in pairs]))
 
     def write_step(self, t_ns, states, reference, pairs, links, extras=()):
         """McapRecorder.write_step, sent to the child; raises the child's McapWriteError (an
@@ -170,11 +195,15 @@ class BackgroundRecorder:
             raise RuntimeError("McapRecorder is closed")
         if self._error is not None:
             raise self._error
-        columns = type(links) is LinkColumns       # sent as a plain tuple of lists: cheaper
+        # plain values only (marshal): float() and bool() as McapRecorder._values applies them
+        columns = type(links) is LinkColumns       # sent as a plain tuple of lists
         if columns:
-            links = tuple(c.tolist() if hasattr(c, "tolist") else c for c in links)
-        reference = tuple(v.tolist() if hasattr(v, "tolist") else v for v in reference)
-        self._send(("step", t_ns, states, reference, pairs, links, columns, extras), flush=False)
+            links = tuple(_plain(c, f) for c, f in zip(links, (float, float, bool, bool, bool, bool)))
+        else:
+            links = [(float(lk[0]), float(lk[1]), *map(bool, lk[2:])) for lk in links]
+        self._send(("step", operator.index(t_ns), [_plain_state(st) for st in states],
+                    [_plain(v, float) for v in reference], None if pairs is None else _plain(pairs, float),
+                    links, columns, _plain(extras, float)), flush=False)
         if not self._buf and self._poll.poll(0):   # just flushed: has the child said something?
             self._notice()
         self._steps += 1
@@ -221,7 +250,7 @@ class BackgroundRecorder:
     # -- the pipe ----------------------------------------------------------------------------
 
     def _send(self, msg, flush=True):
-        frame = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        frame = marshal.dumps(msg)
         self._buf += _LEN.pack(len(frame))
         self._buf += frame
         if flush or len(self._buf) >= BATCH_BYTES:
@@ -320,7 +349,7 @@ def _frame(inp):
     head = inp.read(4)
     if len(head) < 4:
         return None
-    return pickle.loads(inp.read(_LEN.unpack(head)[0]))
+    return marshal.loads(inp.read(_LEN.unpack(head)[0]))
 
 
 def _serve(inp, rec: McapRecorder, say):

@@ -23,7 +23,7 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 from .. import __version__
 from . import chunk, recovery
 from . import schemas as S
-from .links import STATE_FLOATS as _STATE_FLOATS, LinkColumns
+from .links import STATE_FLOATS as _STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
 from .tf import layout, mrp_to_quat_xyzw
 
@@ -85,24 +85,6 @@ def _check_names(satellites, links):
     if problems:
         raise ValueError("McapRecorder: " + "; ".join(problems))
     return sats, lks
-
-
-def _check_metadata(metadata) -> dict[str, str]:
-    out = {}
-    for k, v in dict(metadata or {}).items():
-        if not isinstance(k, str):
-            raise TypeError(f"metadata key {k!r} is not a string")
-        out[k] = v if isinstance(v, str) else str(v)
-    return out
-
-
-def _check_attachments(attachments) -> list[tuple[str, bytes, str]]:
-    out = []
-    for name, data, media_type in attachments or ():
-        if isinstance(data, str):
-            data = data.encode()
-        out.append((str(name), bytes(data), str(media_type)))
-    return out
 
 
 class McapRecorder:

@@ -203,3 +203,21 @@ def test_a_refused_step_comes_back_and_the_log_ends_failed(tmp_path, swarm):
     assert final == tmp_path / "r.failed.mcap"
     st = read_metadata(final)["swarm_fmu_status"]
     assert st["status"] == "failed" and "refused the step" in st["message"] and st["steps"] == 3
+
+
+def test_numpy_scalars_and_ints_make_the_same_bytes(tmp_path, swarm):
+    """Frames carry plain values only (marshal): numpy scalars, ints and numpy arrays anywhere in a
+    step are made plain with the conversions McapRecorder applies, so the bytes do not change."""
+    def step(k):
+        t, states, ref, pairs, links = swarm.step(k)
+        states = [tuple(np.float64(x) if j % 2 else x for j, x in enumerate(
+            [*st[0], *st[1], *st[2], *st[3], st[4], *st[5], *st[6], *st[7]])) for st in states]
+        states[0] = tuple(int(x) if x == int(x) and abs(x) < 1e15 else x for x in states[0])
+        return np.int64(t), states, (np.array(ref[0]), [np.float64(v) for v in ref[1]]), np.array(pairs), links
+    for cls, name in ((McapRecorder, "a.mcap"), (BackgroundRecorder, "b.mcap")):
+        rec = cls(tmp_path / name, swarm.SATS, swarm.LINKS)
+        for k in range(50):
+            t, st, ref, pairs, links = step(k)
+            rec.write_step(int(t) if cls is McapRecorder else t, st, ref, pairs, links)
+        rec.close()
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
