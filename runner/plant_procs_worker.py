@@ -1,6 +1,7 @@
 """The worker side of plant_procs (``swarm-run --processes P``) and what crosses between the
 master and a worker: the layout of a worker's shared-memory block, the per-step messages, the
-scenario payload (master -> worker only) and the errors (JSON, worker -> master).
+scenario payload (master -> worker only; pickle read back by an unpickler that builds the
+scenario's and the wiring's records and nothing else) and the errors (JSON, worker -> master).
 """
 from __future__ import annotations
 
@@ -37,6 +38,36 @@ def dumps_payload(obj) -> bytes:
     p.dispatch_table[types.MappingProxyType] = lambda m: (_proxy, (dict(m),))
     p.dump(obj)
     return f.getvalue()
+
+
+#: the only callables a scenario payload may name besides the scenario's and the wiring's own
+#: dataclasses: the read-only mappings, expressions (recompiled by the safe expression compiler)
+#: and the FMUs' paths
+_PAYLOAD_FUNCTIONS = {("swarm_fmu_runner.plant_procs_worker", "_proxy"), ("swarm_fmu.scenario.expressions", "_rebuild"),
+                      ("pathlib", "PosixPath"), ("pathlib", "WindowsPath"), ("pathlib", "Path")}
+_PAYLOAD_MODULES = ("swarm_fmu.scenario.", "swarm_fmu.wiring.")
+
+
+class _PayloadUnpickler(pickle.Unpickler):
+    """pickle restricted to a scenario payload (the Python documentation's "Restricting
+    Globals"): the dataclasses of swarm_fmu.scenario and swarm_fmu.wiring and the callables
+    above; any other global (os.system, builtins.eval, ...) is refused before it is looked up
+    as a callable, so the payload can build our records and nothing else."""
+
+    def find_class(self, module, name):
+        import dataclasses
+        if (module, name) in _PAYLOAD_FUNCTIONS:
+            return super().find_class(module, name)
+        if module.startswith(_PAYLOAD_MODULES) and "." not in name:
+            obj = super().find_class(module, name)
+            if isinstance(obj, type) and dataclasses.is_dataclass(obj):
+                return obj
+        raise pickle.UnpicklingError(f"a scenario payload may not name {module}.{name}")
+
+
+def loads_payload(data: bytes):
+    """dumps_payload's object back, through _PayloadUnpickler."""
+    return _PayloadUnpickler(io.BytesIO(data)).load()
 
 
 def layout(n: int) -> tuple[int, int, int, int, int]:
@@ -115,7 +146,7 @@ def worker_main(index: int, conn, arr, payload: bytes, parent: int):
     try:
         # from the master that spawned this process (as multiprocessing's own spawn does with the
         # arguments); every answer back is JSON
-        scenario, paths, wiring = pickle.loads(payload)
+        scenario, paths, wiring = loads_payload(payload)
         plant = FmuPlant(scenario, paths, wiring)
     except BaseException as e:        # noqa: BLE001 - reported to the master
         conn.send_bytes(b"e" + error_payload("setup", e))

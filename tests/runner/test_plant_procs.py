@@ -306,3 +306,24 @@ def test_worker_errors_come_back_as_json_not_pickle():
     other = plant._error(0, _error_payload("sliding", Odd(object())))
     assert type(other) is RuntimeError and "worker process 1 (sat2..sat3), sliding: Odd(" in str(other)
     json.loads(_error_payload("setup", Odd(lambda: 0)))          # always JSON, whatever it carries
+
+
+def test_the_payload_builds_scenario_records_only(paper):
+    """The worker's unpickler takes the scenario and wiring records (every scenario in
+    scenarios/ round-trips equal) and refuses any other global, e.g. os.system."""
+    import pickle
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu.wiring import swarm_wiring
+    from swarm_fmu_runner.plant_procs_worker import dumps_payload, loads_payload
+    for f in sorted(Path(paper).parent.glob("*.yaml")):
+        sc = load_scenario(f)
+        got_sc, paths, wiring = loads_payload(dumps_payload((sc, {"m": Path("/x.fmu")}, swarm_wiring(sc))))
+        assert got_sc == sc and wiring == swarm_wiring(sc) and paths == {"m": Path("/x.fmu")}, f.name
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, ("echo owned",))
+    with pytest.raises(pickle.UnpicklingError, match="may not name posix.system"):
+        loads_payload(pickle.dumps(Evil()))
+    with pytest.raises(pickle.UnpicklingError, match="may not name builtins.eval"):
+        loads_payload(pickle.dumps((eval, ("1",))))
