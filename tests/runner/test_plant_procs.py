@@ -24,12 +24,9 @@ PAPER = ROOT / "scenarios" / "paper.yaml"
 SWARM_RUN = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run"]
 
 
-def _children():
-    """Live child processes of this one (from /proc: any start method, zombies excluded), but
-    multiprocessing's resource tracker (one per process, started with the first spawn; it stays)."""
-    from multiprocessing import resource_tracker
-    tracker = getattr(resource_tracker._resource_tracker, "_pid", None)
-    me, out = os.getpid(), []
+def _kids(pid, live=False):
+    """Child processes of ``pid`` (from /proc: any start method); ``live``: zombies excluded."""
+    out = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
             try:
@@ -37,9 +34,17 @@ def _children():
             except OSError:
                 continue
             fields = stat[stat.rindex(")") + 2:].split()
-            if int(fields[1]) == me and fields[0] != "Z" and int(d.name) != tracker:
+            if int(fields[1]) == pid and not (live and fields[0] == "Z"):
                 out.append(int(d.name))
     return out
+
+
+def _children():
+    """Live child processes of this one, but multiprocessing's resource tracker (one per
+    process, started with the first spawn; it stays)."""
+    from multiprocessing import resource_tracker
+    tracker = getattr(resource_tracker._resource_tracker, "_pid", None)
+    return [k for k in _kids(os.getpid(), live=True) if k != tracker]
 
 
 def _shm():
@@ -220,19 +225,6 @@ def test_own_fmus_are_refused_with_more_than_one_process(tmp_path):
 def _ring_cmd(tmp_path, fmu_dir, t_end):
     return SWARM_RUN + [str(RING), "--set", "satellites.generate.count=8", "--set", f"simulation.t_end={t_end}",
                         "--processes", "2", "--fmu-dir", str(fmu_dir), "-q", "-o", str(tmp_path / "r.mcap")]
-
-
-def _kids(pid):
-    out = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                stat = (d / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat[stat.rindex(")") + 2:].split()[1]) == pid:
-                out.append(int(d.name))
-    return out
 
 
 def _wait_for_workers(p, n=1, timeout=60):
