@@ -14,7 +14,6 @@ folder made read-only or immutable) and the .part files killed runs leave: recov
 import json
 import operator
 import os
-from itertools import chain
 from pathlib import Path
 
 from orjson import dumps as _dumps
@@ -23,9 +22,10 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 from .. import __version__
 from . import chunk, recovery
 from . import schemas as S
-from .links import STATE_FLOATS as _STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata
+from .links import STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata  # noqa: F401 (LinkColumns: the API)
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
-from .tf import layout, mrp_to_quat_xyzw
+from .tf import layout
+from .values import step_values
 
 STATUSES = ("ok", "failed", "interrupted")
 
@@ -33,7 +33,6 @@ STATUSES = ("ok", "failed", "interrupted")
 METADATA_NAME = "swarm_fmu"
 STATUS_METADATA_NAME = "swarm_fmu_status"
 
-_NS = 1_000_000_000
 
 
 def _vec3(name: str) -> dict:
@@ -207,7 +206,7 @@ class McapRecorder:
         # One template for the whole step, every value a %s; JSON text never holds a raw newline.
         self._template = "\n".join(parts).encode()
         self._overhead = 30 * len(cids)       # a Message record's header (mcap's ChunkBuilder.count)
-        self._sigma_offsets = tuple(range(0, 22 * self._n + 1, 22))  # 22 floats per state
+        self._sigma_offsets = tuple(range(0, STATE_FLOATS * self._n + 1, STATE_FLOATS))  # sigma_BN, then sigma_RN
         self._cids = tuple(cids)
 
     # -- public ---------------------------------------------------------------------------
@@ -282,63 +281,9 @@ class McapRecorder:
             self._mark()
 
     def _values(self, t, states, reference, pairs, links, extras) -> list:
-        """write_step's arguments checked, as the list of the step template's values in order:
-        floats, the links' booleans, the /tf stamps' ints (raises ValueError, writes nothing)."""
-        columns = type(links) is LinkColumns
-        n_links = len(links[0]) if columns else len(links)
-        if len(states) != self._n or len(pairs) != len(self._pair_names) or n_links != len(self._links):
-            raise ValueError(f"write_step: expected {self._n} states, {len(self._pair_names)} pairs, "
-                             f"{len(self._links)} links; got {len(states)}, {len(pairs)}, {n_links}")
-        f = []
-        ext = f.extend
-        for st in states:
-            if len(st) == _STATE_FLOATS:       # flat, in the message's order
-                ext(st)
-                continue
-            sig, om, sbr, obr, th, tc, tq, s = st
-            if not (len(sig) == len(om) == len(sbr) == len(obr) == len(tc) == len(tq) == len(s) == 3):
-                raise ValueError("write_step: every state vector must have 3 components")
-            ext(sig)
-            ext(om)
-            ext(sbr)
-            ext(obr)
-            f.append(th)
-            ext(tc)
-            ext(tq)
-            ext(s)
-        s_rn, w_rn = reference
-        if len(s_rn) != 3 or len(w_rn) != 3:
-            raise ValueError("write_step: reference vectors must have 3 components")
-        ext(s_rn)
-        ext(w_rn)
-        ext(pairs)
-        f = list(map(float, f))  # ints, numpy scalars -> float: exact
-        ext = f.extend
-
-        if columns:
-            d, w, active, clamped, lost, held = cols = [c.tolist() if hasattr(c, "tolist") else list(c)
-                                                        for c in links]
-            if not len(w) == len(active) == len(clamped) == len(lost) == len(held) == n_links:
-                raise ValueError("write_step: link columns of different lengths")
-            ext(chain.from_iterable(zip(map(float, d), map(float, w), map(bool, active), map(bool, clamped),
-                                        map(bool, lost), map(bool, held))))
-        else:
-            for link in links:
-                d, w, active, clamped, *faults = link
-                lost, held = faults if faults else (False, False)
-                ext((float(d), float(w), True if active else False, True if clamped else False,
-                     True if lost else False, True if held else False))
-
-        sec, nsec = divmod(t, _NS)
-        for b in self._sigma_offsets:  # sigma_BN of each satellite in f, then sigma_RN
-            ext((sec, nsec))
-            ext(mrp_to_quat_xyzw(f[b], f[b + 1], f[b + 2]))
-
-        n = len(f)
-        ext(map(float, extras))
-        if len(f) - n != self._n_extra:
-            raise ValueError(f"write_step: expected {self._n_extra} component values, got {len(f) - n}")
-        return f
+        """write_step's arguments checked, as the step template's values (values.step_values)."""
+        return step_values(t, states, reference, pairs, links, extras, self._n, len(self._pair_names),
+                           len(self._links), self._sigma_offsets, self._n_extra)
 
     def _mark(self):
         """Note the state after a complete chunk (the point a write error cuts back to)."""
