@@ -25,7 +25,7 @@ run at a step boundary and closes them); a worker whose master is gone (its pipe
 or its parent changes) frees its FMUs and exits.
 
 The transport: a multiprocessing Pipe per worker for the messages (a worker's answers, its
-errors, its FMUs' sources and logs, as JSON: the master unpickles nothing a worker sends; EOF tells either side the
+errors, its FMUs' sources and logs, as JSON: the master unpickles nothing a worker sends, and a worker reads its scenario with an unpickler that builds only scenario and wiring records; EOF tells either side the
 other is gone; measured 20-60 us a round trip here, semaphores 5-30 us, both small against a
 step of many satellites) and a RawArray of float64 per worker for the data (an unlinked file
 in /dev/shm: nothing named is left behind, even by a killed master). Start method: spawn

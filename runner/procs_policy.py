@@ -3,6 +3,8 @@ and which satellites each process gets: the choices of plant_procs, apart from i
 from __future__ import annotations
 
 import os
+import sys
+import threading
 
 from swarm_fmu.wiring.check import FmuInterfaceError
 
@@ -88,8 +90,6 @@ def background_log(plant=None, cpus: int | None = None, threads: int | None = No
     on Linux, when a core is free next to the plant's processes, and when no other thread runs
     here (a fork is safe then; a Dask worker's runs stay in process). ``SWARM_FMU_LOG_PROCESS``
     = 0 keeps the log in process, = 1 asks for the process even without a free core."""
-    import sys
-    import threading
     want = os.environ.get("SWARM_FMU_LOG_PROCESS", "")
     threads = threading.active_count() if threads is None else threads
     if want == "0" or not sys.platform.startswith("linux") or threads != 1:
