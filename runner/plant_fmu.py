@@ -181,14 +181,20 @@ class FmuPlant:
         comp = {(c.satellite, c.role): c.name for c, _ in by_name.values()}
         self._ref_get = _getter([slot[("reference", v)] for v in REF_OUT])
         self._x_get, self._s_get, self._out_get, coord = [], [], [], []
+        #: per satellite the slots of its x, out and s, concatenated (values(): the log's process
+        #: gathers a step's states from the values' bytes there)
+        self.state_slots = []
         for name in sats:
             dyn, ctl = comp[(name, "dynamics")], comp[(name, "controller")]
-            self._x_get.append(_getter([slot[(dyn, v)] for v in DYN_OUT]))
-            self._s_get.append(_getter([slot[(ctl, v)] for v in SLIDING]))
+            x = [slot[(dyn, v)] for v in DYN_OUT]
+            sl = [slot[(ctl, v)] for v in SLIDING]
             out = [slot[(ctl, v)] for v in CTL_OUT]
             out[TORQUE] = ([slot[(dyn, v)] for v in TORQUE_APPLIED] if fault[dyn]
                            else [slot[feeds[(dyn, v)]] for v in TORQUE_IN])
+            self._x_get.append(_getter(x))
+            self._s_get.append(_getter(sl))
             self._out_get.append(_getter(out))
+            self.state_slots.append(tuple(x + out + sl))
             ks = sorted((k for k in wiring.connections if k.start_element == "network" and k.end_element == ctl),
                         key=lambda k: _COORD_ORDER.index(k.end_connector))
             coord.append([slot[(k.start_element, k.start_connector)] for k in ks])
@@ -209,6 +215,12 @@ class FmuPlant:
             self.extra_topics.append((topic, tuple((b, len(ix)) for b, ix in fields.items())))
             extra += [i for ix in fields.values() for i in ix]
         self._extra_get = _getter(extra)
+        self.ref_slots, self.extra_slots = tuple(slot[("reference", v)] for v in REF_OUT), tuple(extra)
+
+    def values(self) -> bytes:
+        """The values' array as it is now (little-endian doubles, state_slots, ref_slots and
+        extra_slots index it): what x, out, s, ref and extras() read, in one copy."""
+        return ctypes.string_at(self._buf, ctypes.sizeof(self._buf))
 
     def _op(self, phase, index, op, buf):
         """The raw calls of one schedule op: its copies (fan-out), then its get or set."""

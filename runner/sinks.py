@@ -25,18 +25,36 @@ class McapSink:
         self.rec_pairs = getattr(recorder, "measures_pairs", None) is not None
         if self.rec_pairs:
             recorder.measures_pairs(self.pairs)
+        self._gathered = None          #: the recorder gathers each step from plant.values()
 
     def __call__(self, k, t, plant, network, s):
         if k % self.every and k != self.last:
             return
+        if self._gathered is None:
+            self._gathered = self._gather(plant)
+        links = LinkColumns(*network.link_columns(k))
+        if self._gathered:             # one copy of the plant's values crosses: the states there
+            self.rec.write_values(round(t * 1e9), plant.values(), None, links)
+            return
         xs, flat = plant.x, _STATE_ORDER
         states = [flat((*x, *o, *si)) for x, o, si in zip(xs, plant.out, s)]
         ref = plant.ref
-        links = LinkColumns(*network.link_state(k), *network.link_faults(k))
         # a recorder in a process of its own (mcaplog.background) measures the pairs there
         angles = None if self.rec_pairs else pair_angles_deg([x[SIGMA] for x in xs], self.pairs)
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]), angles, links,
                             plant.extras() if self.extras else ())
+
+
+    def _gather(self, plant) -> bool:
+        """A recorder in a process of its own (BackgroundRecorder.gather) and a plant whose
+        values are one array (FmuPlant.values, state_slots): the recorder is told where each
+        step's states are, and gathers them there itself; True if so."""
+        if not (self.rec_pairs and hasattr(self.rec, "write_values") and hasattr(plant, "values")):
+            return False
+        size = len(plant.values()) // 8
+        self.rec.gather(size, [_STATE_ORDER(ix) for ix in plant.state_slots], plant.ref_slots[0:6],
+                        plant.extra_slots if self.extras else ())
+        return True
 
 
 def _state_order():

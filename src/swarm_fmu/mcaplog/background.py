@@ -27,6 +27,7 @@ import os
 import select
 import signal
 import struct
+from array import array
 from pathlib import Path
 
 from ..analysis import pair_angles_deg
@@ -59,6 +60,26 @@ def _plain(values, kind) -> list:
     """A column as a list of plain ``kind`` values: a numpy array's tolist() (exact, and much
     faster than converting its items one by one), else kind() of each item."""
     return values.tolist() if type(values).__module__ == "numpy" else list(map(kind, values))
+
+
+def _column(values, kind):
+    """A link column for the pipe: a list as the bytes of an array of doubles (``kind`` float)
+    or of unsigned bytes (bool), built in C (what a list of plain values costs one by one here
+    is most of a step), with the values float() and bool() give; else plain (_plain)."""
+    if type(values) is list:
+        try:
+            return ("d", array("d", values).tobytes()) if kind is float else ("B", array("B", values).tobytes())
+        except (TypeError, ValueError, OverflowError):   # not a float, or a truth value not 0/1
+            pass
+    return _plain(values, kind)
+
+
+def _uncolumn(c):
+    """_column's value back: the list of floats or of bools."""
+    if type(c) is not tuple:
+        return c
+    code, data = c
+    return array("d", data).tolist() if code == "d" else list(map(bool, data))
 
 
 def _plain_state(st) -> tuple:
@@ -191,19 +212,42 @@ class BackgroundRecorder:
     def write_step(self, t_ns, states, reference, pairs, links, extras=()):
         """McapRecorder.write_step, sent to the child; raises the child's McapWriteError (an
         earlier step's) once it is known."""
+        self._live()
+        # plain values only (marshal): float() and bool() as McapRecorder._values applies them
+        self._write("step", t_ns, ([_plain_state(st) for st in states], [_plain(v, float) for v in reference],
+                                   _plain(extras, float)), pairs, links)
+
+    def gather(self, size: int, states, reference, extras=()):
+        """Declare where write_values' values are: ``size`` doubles; per satellite the indexes of
+        its flat state's 22 floats (write_step's flat order), the 6 of sigma_RN and omega_RN_R,
+        the extras'. The child gathers a step from the values there: one copy of the values
+        crosses instead of a step's plain floats built here (~5x less of this process's time)."""
+        self._send(("gather", int(size), [tuple(map(operator.index, ix)) for ix in states],
+                    tuple(map(operator.index, reference)), tuple(map(operator.index, extras))))
+
+    def write_values(self, t_ns, values: bytes, pairs, links):
+        """write_step with the states, the reference and the extras gathered in the child from
+        ``values`` (native doubles, in the layout given to gather())."""
+        if type(values) is not bytes:
+            raise TypeError("write_values: values must be bytes")
+        self._live()
+        self._write("values", t_ns, values, pairs, links)
+
+    def _live(self):
         if self._closed:
             raise RuntimeError("McapRecorder is closed")
         if self._error is not None:
             raise self._error
-        # plain values only (marshal): float() and bool() as McapRecorder._values applies them
-        columns = type(links) is LinkColumns       # sent as a plain tuple of lists
+
+    def _write(self, kind, t_ns, body, pairs, links):
+        """A step's message: the links and pairs made plain here, the body as it is."""
+        columns = type(links) is LinkColumns       # sent as a tuple of columns (_column)
         if columns:
-            links = tuple(_plain(c, f) for c, f in zip(links, (float, float, bool, bool, bool, bool)))
+            links = tuple(map(_column, links, (float, float, bool, bool, bool, bool)))
         else:
             links = [(float(lk[0]), float(lk[1]), *map(bool, lk[2:])) for lk in links]
-        self._send(("step", operator.index(t_ns), [_plain_state(st) for st in states],
-                    [_plain(v, float) for v in reference], None if pairs is None else _plain(pairs, float),
-                    links, columns, _plain(extras, float)), flush=False)
+        self._send((kind, operator.index(t_ns), body, None if pairs is None else _plain(pairs, float),
+                    links, columns), flush=False)
         if not self._buf and self._poll.poll(0):   # just flushed: has the child said something?
             self._notice()
         self._steps += 1
@@ -353,7 +397,7 @@ def _frame(inp):
 
 
 def _serve(inp, rec: McapRecorder, say):
-    pairs, failed, refused = None, False, None
+    pairs, failed, refused, unpack, gets, gather_rest = None, False, None, None, None, None
     while True:
         msg = _frame(inp)
         if msg is None:                # the simulating process is gone without closing
@@ -363,15 +407,23 @@ def _serve(inp, rec: McapRecorder, say):
                 pass
             return
         kind = msg[0]
-        if kind == "step":
+        if kind == "step" or kind == "values":
             if failed:
                 continue
-            _, t, states, reference, angles, links, columns, extras = msg
+            _, t, body, angles, links, columns = msg
             if columns:
-                links = LinkColumns(*links)
-            if angles is None:
-                angles = pair_angles_deg([st[0:3] if len(st) == STATE_FLOATS else st[0] for st in states], pairs)
+                links = LinkColumns(*map(_uncolumn, links))
             try:
+                if kind == "step":
+                    states, reference, extras = body
+                elif unpack is None:
+                    raise ValueError("write_values before gather")
+                else:                  # write_values: the step gathered from the values
+                    v = unpack(body)
+                    states, (reference, extras) = [g(v) for g in gets], gather_rest(v)
+                if angles is None:
+                    angles = pair_angles_deg([st[0:3] if len(st) == STATE_FLOATS else st[0] for st in states],
+                                             pairs)
                 rec.write_step(t, states, reference, angles, links, extras)
             except McapWriteError as e:
                 failed = True
@@ -381,6 +433,8 @@ def _serve(inp, rec: McapRecorder, say):
                 say(notice={"bug": refused})
         elif kind == "pairs":
             pairs = msg[1]
+        elif kind == "gather":
+            unpack, gets, gather_rest = _gatherers(*msg[1:])
         elif kind == "close":
             _, status, message = msg
             if refused is not None:    # a step is missing: the log is not "ok", whatever the run says
@@ -392,6 +446,13 @@ def _serve(inp, rec: McapRecorder, say):
             except ValueError as e:
                 say(value_error=str(e))
             return
+
+
+def _gatherers(size, states, reference, extras):
+    """(unpack the values, per satellite its state's getter, the (reference, extras) getter)."""
+    ref = (reference[0:3], reference[3:6])
+    return (struct.Struct(f"{size}d").unpack, [operator.itemgetter(*ix) for ix in states],
+            lambda v: ([[v[i] for i in ix] for ix in ref], [v[i] for i in extras]))
 
 
 def _open_fds():

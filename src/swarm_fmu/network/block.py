@@ -481,6 +481,19 @@ class Network:
         _, _, lost, held = self._faults
         return lost[r].copy(), held[r].copy()
 
+    def link_columns(self, k: int) -> tuple:
+        """link_state(k) and link_faults(k) as six lists of Python values (delay_s, weight
+        floats; active, clamped, lost, held bools), read once from the tables: what the log
+        takes, at about half the numpy calls of the two copies-returning methods."""
+        r = self._row(k, "link_columns")
+        d, c = self._delay[r].tolist(), self._clamped[r].tolist()
+        if self._faults is None:
+            w = self._F[r, 1::3].tolist()
+            none = [False] * self.n_links
+            return d, w, [x != 0 for x in w], c, none, none.copy()
+        kj, active, lost, held = self._faults
+        return d, kj[r].tolist(), active[r].tolist(), c, lost[r].tolist(), held[r].tolist()
+
     @property
     def clamp_count(self) -> np.ndarray:
         """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0.

@@ -221,3 +221,65 @@ def test_numpy_scalars_and_ints_make_the_same_bytes(tmp_path, swarm):
             rec.write_step(int(t) if cls is McapRecorder else t, st, ref, pairs, links)
         rec.close()
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_path):
+    """write_values: the states, the reference and the extras gathered in the child from one
+    bytes copy of a plant's values (gather's layout: any order, slots shared and scattered),
+    links as lists (sent as arrays' bytes) and as numpy columns, NaN and -0.0 included: the
+    bytes McapRecorder writes from the same values given one by one."""
+    import struct
+    sats, links = ("a", "b", "c"), (("a", "b"), ("b", "c"), ("c", "a"))
+    comps = [("/sat/a/wheels", (("h_B", 3), ("power", 1)))]
+    rng = np.random.default_rng(11)
+    size = 90
+    perm = rng.permutation(size)
+    layout = [perm[22 * i:22 * (i + 1)].tolist() for i in range(3)]
+    ref, extras = perm[66:72].tolist(), [int(perm[72]), int(perm[3]), 5, int(perm[89])]
+    frames = []
+    for k in range(150):
+        v = (rng.random(size) * 0.6 - 0.3).tolist()
+        v[perm[0]], v[perm[1]] = float("nan"), -0.0
+        lost = [k % 7 == 0, False, k % 3 == 0]
+        cols = ([0.1 * k, 0.2, 0.0], [1.0, 0.5, 0.0], [True, False, k % 2 == 0], [False, True, False], lost,
+                [False, k % 5 == 0, False])
+        if k % 2:
+            cols = tuple(np.array(c) for c in cols)
+        frames.append((k * 10_000_000, v, LinkColumns(*cols)))
+    kw = dict(components=comps)
+    with McapRecorder(tmp_path / "a.mcap", sats, links, **kw) as rec:
+        for t, v, lc in frames:
+            states = [tuple(v[i] for i in ix) for ix in layout]
+            rec.write_step(t, states, ([v[i] for i in ref[:3]], [v[i] for i in ref[3:]]),
+                           pair_angles_deg([s[0:3] for s in states]), lc, [v[i] for i in extras])
+    bg = BackgroundRecorder(tmp_path / "b.mcap", sats, links, **kw)
+    bg.measures_pairs(None)
+    bg.gather(size, layout, ref, extras)
+    for t, v, lc in frames:
+        bg.write_values(t, struct.pack(f"{size}d", *v), None, lc)
+    bg.close()
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+    assert bg.steps == 150
+    with pytest.raises(RuntimeError, match="closed"):
+        bg.write_values(0, b"", None, frames[0][2])
+
+
+def test_values_before_gather_or_of_the_wrong_size_end_the_log_failed(tmp_path, swarm):
+    lk = swarm.step(0)[4]
+    for case, want in (("no-gather", "write_values before gather"), ("short", "unpack requires")):
+        rec = BackgroundRecorder(tmp_path / f"{case}.mcap", swarm.SATS, swarm.LINKS)
+        rec.measures_pairs(None)
+        for k in range(2):
+            rec.write_step(*swarm.step(k))
+        if case == "short":
+            n = 22 * len(swarm.SATS)
+            rec.gather(n + 6, [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))], range(n, n + 6))
+        rec.write_values(20_000_000, bytes(8 * 5), None, lk)
+        final = rec.close("ok")
+        assert final == tmp_path / f"{case}.failed.mcap"
+        st = read_metadata(final)["swarm_fmu_status"]
+        assert st["status"] == "failed" and want in st["message"] and st["steps"] == 2, st
+    rec = BackgroundRecorder(tmp_path / "c.mcap", swarm.SATS, swarm.LINKS)
+    with pytest.raises(TypeError, match="bytes"):
+        rec.write_values(0, [0.0], None, lk)
+    rec.close()

@@ -37,7 +37,12 @@ def drive(net, hist):
     out = []
     for k in range(len(hist)):
         net.push(k, hist[k].tolist())
-        out.append((net.coordination_rows(k), *(a.tolist() for a in net.link_state(k) + net.link_faults(k))))
+        logged = [a.tolist() for a in net.link_state(k) + net.link_faults(k)]
+        cols = net.link_columns(k)       # the log's one read: the same values, plain
+        assert [list(c) for c in cols] == logged
+        assert [type(v) for c in cols[:2] for v in c] == [float] * (2 * net.n_links)
+        assert [type(v) for c in cols[2:] for v in c] == [bool] * (4 * net.n_links)
+        out.append((net.coordination_rows(k), *logged))
     return out
 
 
