@@ -37,7 +37,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from . import compiled_core
+from . import cache_prune, compiled_core
 from .stage import (BASE, LOADER_SRC, BuildError, _libpython, _model_description,  # noqa: F401
                     _pythonfmu_dir, pythonfmu_runtime, stage_fmu)
 
@@ -239,7 +239,11 @@ def ensure_built(outdir=None) -> dict[str, Path]:
     Raises ForeignFmuDir, before building anything, if outdir holds .fmu files it did not build.
     A subprocess keeps this process's module cache free of the FMU code."""
     outdir = Path(outdir) if outdir is not None else default_dir()
-    if not is_current(outdir):
+    cached = outdir.parent == cache_root() / "fmus"
+    if is_current(outdir):
+        if cached:
+            cache_prune.touch(outdir, HASH_FILE)
+    else:
         check_fmu_dir(outdir)
         p = subprocess.run([sys.executable, "-m", "swarm_fmu_fmus.build", "-o", str(outdir)],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -248,6 +252,8 @@ def ensure_built(outdir=None) -> dict[str, Path]:
         if p.returncode != 0:
             raise BuildError(f"building the FMUs into {outdir} failed (exit {p.returncode}): "
                              f"{p.stderr.strip().splitlines()[-1:] if p.stderr.strip() else ''}")
+        if cached:
+            cache_prune.prune(outdir.parent, HASH_FILE, current=outdir)
     return fmu_paths(outdir)
 
 

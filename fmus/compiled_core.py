@@ -36,6 +36,8 @@ import tempfile
 from pathlib import Path
 from types import SimpleNamespace
 
+from . import cache_prune
+
 PURE_ENV = "SWARM_FMU_PURE_CORE"          #: "1": never compile, run the pure-Python core
 COMPILED = ("mrp", "sliding", "rigid_body", "control", "reference")   #: the modules with a .pxd, compiled
 USED = ("actuator", "control", "mrp", "reference", "rigid_body", "sliding")  #: what the engines use
@@ -123,9 +125,13 @@ def build(cache=None) -> Path | None:
         return None
     dest = Path(cache or cache_root()) / "core" / k
     if (dest / OK_FILE).is_file():
+        cache_prune.touch(dest, OK_FILE)
         return dest
     try:
-        return _compile(dest, k)
+        built = _compile(dest, k)
+        if built is not None:
+            cache_prune.prune(dest.parent, OK_FILE, current=dest)
+        return built
     except OSError as e:                   # e.g. a cache folder that cannot be written
         _notice(f"compiling the core failed ({e})")
         return None

@@ -218,7 +218,7 @@ class FmuPlant:
         self.ref_slots, self.extra_slots = tuple(slot[("reference", v)] for v in REF_OUT), tuple(extra)
 
     def values(self) -> bytes:
-        """The values' array as it is now (little-endian doubles, state_slots, ref_slots and
+        """The values' array as it is now, as bytes (native doubles; state_slots, ref_slots and
         extra_slots index it): what x, out, s, ref and extras() read, in one copy."""
         return ctypes.string_at(self._buf, ctypes.sizeof(self._buf))
 

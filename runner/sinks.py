@@ -44,7 +44,6 @@ class McapSink:
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]), angles, links,
                             plant.extras() if self.extras else ())
 
-
     def _gather(self, plant) -> bool:
         """A recorder in a process of its own (BackgroundRecorder.gather) and a plant whose
         values are one array (FmuPlant.values, state_slots): the recorder is told where each

@@ -5,9 +5,11 @@ The simulating process forks a child when the recorder is opened (Linux; the cal
 that no other thread runs: runner.procs_policy.background_log). The child makes the
 McapRecorder and answers whether that worked, so a log that cannot be created fails here, at
 once, as it would in process. Then every ``write_step`` is one marshalled frame down a pipe
-(about 20 us for paper.yaml's step; the child's McapRecorder does the rest, /pairs included:
-``measures_pairs``), and ``close`` waits for the child to finish the file. The bytes are the
-in-process recorder's: the same McapRecorder gets the same values, in the same order.
+(the child's McapRecorder does the rest, /pairs included: ``measures_pairs``), and ``close``
+waits for the child to finish the file. A plant whose values are one array (the FMU engine's)
+sends each step as one copy of it instead (``gather`` once, then ``write_values``): the child
+gathers the states, the reference and the extras there. The bytes are the in-process
+recorder's: the same McapRecorder gets the same values, in the same order.
 
 What crosses: frames from this process to its own child, as ``marshal`` data of plain types
 only (str, int, float, bool, None, bytes, tuples, lists, dicts: the values are made plain here,
@@ -64,8 +66,8 @@ def _plain(values, kind) -> list:
 
 def _column(values, kind):
     """A link column for the pipe: a list as the bytes of an array of doubles (``kind`` float)
-    or of unsigned bytes (bool), built in C (what a list of plain values costs one by one here
-    is most of a step), with the values float() and bool() give; else plain (_plain)."""
+    or of unsigned bytes (bool), made in C rather than value by value, with the values float()
+    and bool() give; else plain (_plain)."""
     if type(values) is list:
         try:
             return ("d", array("d", values).tobytes()) if kind is float else ("B", array("B", values).tobytes())
@@ -221,7 +223,7 @@ class BackgroundRecorder:
         """Declare where write_values' values are: ``size`` doubles; per satellite the indexes of
         its flat state's 22 floats (write_step's flat order), the 6 of sigma_RN and omega_RN_R,
         the extras'. The child gathers a step from the values there: one copy of the values
-        crosses instead of a step's plain floats built here (~5x less of this process's time)."""
+        crosses instead of a step's floats made plain one by one here."""
         self._send(("gather", int(size), [tuple(map(operator.index, ix)) for ix in states],
                     tuple(map(operator.index, reference)), tuple(map(operator.index, extras))))
 
