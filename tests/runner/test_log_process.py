@@ -115,23 +115,36 @@ def test_a_log_process_that_dies_before_opening_falls_back_to_in_process(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["y.mcap"]
 
 
+GATHERED = r"""
+import os, sys
+from pathlib import Path
+from swarm_fmu.mcaplog.background import BackgroundRecorder
+from swarm_fmu.scenario.loader import load_scenario
+from swarm_fmu_runner.assemble import execute
+scenario, fmu_dir, out = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3])
+sent, real = [], BackgroundRecorder.write_values
+BackgroundRecorder.write_values = lambda self, *a: sent.append(1) or real(self, *a)
+sc = load_scenario(scenario, ["simulation.t_end=2"])
+logs = {}
+for mode in ("0", "1"):
+    os.environ["SWARM_FMU_LOG_PROCESS"] = mode
+    res = execute(sc, out / f"{mode}.mcap", "fmu", fmu_dir=fmu_dir)
+    logs[mode] = (out / f"{mode}.mcap").read_bytes()
+print(res.status, len(sent), sc.simulation.n_steps // sc.simulation.log_every + 1, logs["0"] == logs["1"])
+"""
+
+
 @pytest.mark.parametrize("name", ["paper-wheels", "faults-network", "faults-actuator"])
-def test_steps_gathered_in_the_log_process_write_the_in_process_bytes(tmp_path, monkeypatch, name, fmu_dir):
+def test_steps_gathered_in_the_log_process_write_the_in_process_bytes(tmp_path, name, fmu_dir):
     """The FMU engine's steps cross as one copy of the plant's values (McapSink -> write_values,
     the states, reference and extras gathered in the log's process): the same bytes as the
-    in-process recorder, with extra components (wheels), lost/held links, a stuck actuator."""
+    in-process recorder, with extra components (wheels), lost/held links, a stuck actuator.
+    In a fresh process: this one may have threads left by other tests (the log then stays here)."""
+    import subprocess
     from pathlib import Path
-    from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu_runner.assemble import execute
-    sent = []
-    real = BackgroundRecorder.write_values
-    monkeypatch.setattr(BackgroundRecorder, "write_values", lambda self, *a: sent.append(1) or real(self, *a))
-    sc = load_scenario(Path(__file__).parents[2] / "scenarios" / f"{name}.yaml", ["simulation.t_end=2"])
-    out = {}
-    for mode in ("0", "1"):
-        monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", mode)
-        res = execute(sc, tmp_path / f"{mode}.mcap", "fmu", fmu_dir=fmu_dir)
-        assert res.status == "ok"
-        out[mode] = (tmp_path / f"{mode}.mcap").read_bytes()
-    assert len(sent) == sc.simulation.n_steps // sc.simulation.log_every + 1
-    assert out["0"] == out["1"]
+    scenario = Path(__file__).parents[2] / "scenarios" / f"{name}.yaml"
+    p = subprocess.run([sys.executable, "-c", GATHERED, str(scenario), str(fmu_dir), str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    status, sent, logged, same = p.stdout.split()
+    assert status == "ok" and sent == logged and same == "True", p.stdout
