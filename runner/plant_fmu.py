@@ -172,6 +172,7 @@ class FmuPlant:
         lay = layout(phases, feeds)
         self.slots, self.copies = lay.home, lay.copies
         self._buf = buf = (ctypes.c_double * max(lay.size, 1))()
+        self.n_values = len(buf)       #: how many doubles values() holds
         self._phase_a, self._phase_b = ([f for i, op in enumerate(ops) for f in self._op(p, i, op, buf)]
                                         for p, ops in enumerate(lay.phases))
         self.schedule = lay.phases          #: (phase A ops, phase B ops): (kind, element, names, slots)

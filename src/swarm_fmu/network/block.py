@@ -459,40 +459,35 @@ class Network:
         return a[:, 0].copy(), a[:, 1:4].copy(), a[:, 4].copy()
 
     # --------------------------------------------------------------- logging
+    def _link_rows(self, k: int, caller: str) -> tuple:
+        """The six link columns at t_k as rows of the tables (views where the tables hold them):
+        delay_s, weight, active, clamped, lost, held. The one place of the no-fault rule:
+        weight = k_j as written, active = k_j != 0, nothing lost or held."""
+        r = self._row(k, caller)
+        if self._faults is None:
+            w = self._F[r, 1::3]
+            none = np.zeros(self.n_links, dtype=bool)
+            return self._delay[r], w, w != 0, self._clamped[r], none, none
+        kj, active, lost, held = self._faults
+        return self._delay[r], kj[r], active[r], self._clamped[r], lost[r], held[r]
+
     def link_state(self, k: int):
         """For logging at t_k (k in the block in force): (delay_s (L,) in force (jitter added,
         then clamped), weight (L,) = k_j as written, active (L,) bool = k_j != 0 and this
         step's sample arrived, clamped (L,) bool), in the given link order."""
-        r = self._row(k, "link_state")
-        if self._faults is None:
-            w = self._F[r, 1::3].copy()
-            return self._delay[r].copy(), w, w != 0, self._clamped[r].copy()
-        kj, active, _, _ = self._faults
-        return self._delay[r].copy(), kj[r].copy(), active[r].copy(), self._clamped[r].copy()
+        return tuple(a.copy() for a in self._link_rows(k, "link_state")[:4])
 
     def link_faults(self, k: int):
         """For logging at t_k (k in the block in force): (lost (L,) bool: this step's sample
         did not arrive (drop-out, packet loss, silent sender); held (L,) bool: the receiver
         uses the last value it received on the link instead)."""
-        r = self._row(k, "link_faults")
-        if self._faults is None:
-            z = np.zeros(self.n_links, dtype=bool)
-            return z, z.copy()
-        _, _, lost, held = self._faults
-        return lost[r].copy(), held[r].copy()
+        return tuple(a.copy() for a in self._link_rows(k, "link_faults")[4:])
 
     def link_columns(self, k: int) -> tuple:
         """link_state(k) and link_faults(k) as six lists of Python values (delay_s, weight
         floats; active, clamped, lost, held bools), read once from the tables: what the log
-        takes, at about half the numpy calls of the two copies-returning methods."""
-        r = self._row(k, "link_columns")
-        d, c = self._delay[r].tolist(), self._clamped[r].tolist()
-        if self._faults is None:
-            w = self._F[r, 1::3].tolist()
-            none = [False] * self.n_links
-            return d, w, [x != 0 for x in w], c, none, none.copy()
-        kj, active, lost, held = self._faults
-        return d, kj[r].tolist(), active[r].tolist(), c, lost[r].tolist(), held[r].tolist()
+        takes, without the copies of the two arrays-returning methods."""
+        return tuple(a.tolist() for a in self._link_rows(k, "link_columns"))
 
     @property
     def clamp_count(self) -> np.ndarray:
