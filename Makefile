@@ -18,8 +18,12 @@ $(RUN_STAMP): pyproject.toml | $(BIN)/python
 	$(PIP) -e .
 	touch $(RUN_STAMP)
 
+# The test extras, then Basilisk (the oracle of tests/e2e/test_perf_oracles.py), pinned in the
+# `basilisk` extra and installed without its own dependencies, whose pins conflict with ours
+# (pyproject.toml says which); the extra lists the one it needs to import beside ours.
 $(TEST_STAMP): pyproject.toml $(RUN_STAMP)
 	$(PIP) -e '.[test]'
+	$(PIP) --no-deps $$($(BIN)/python -c "import tomllib; print(*tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['basilisk'])")
 	touch $(TEST_STAMP)
 
 install: $(RUN_STAMP)

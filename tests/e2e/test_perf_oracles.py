@@ -39,7 +39,7 @@ def test_basilisk_hub_and_the_dynamics_fmu_agree_over_100_s(fmu_dir):
     # Basilisk (bsk 2.12.1, test extra) integrates its spacecraft hub with RK4 and switches the
     # MRP to the shadow set after each step, as SatelliteDynamics does: under the same torque,
     # held over every step, and the same disturbance they must agree to rounding.
-    pytest.importorskip("Basilisk", reason="bsk (Basilisk) is not installed: pip install --no-deps bsk==2.12.1")
+    pytest.importorskip("Basilisk", reason="bsk (Basilisk) is not installed: pip install --no-deps bsk==2.12.1 colorama==0.4.6, as make test does")
     from Basilisk.simulation import extForceTorque, spacecraft
     from Basilisk.utilities import SimulationBaseClass, macros
     from fmpy import extract, read_model_description
