@@ -286,7 +286,7 @@ class Network:
         """Precompute block b's tables; called before step b * block is pushed."""
         B, L, n = self._B, self.n_links, self.n_sats
         start, stop = b * B, min((b + 1) * B, self.n_steps + 1)
-        self._clamped = self._delay = self._K = self._idx = self._F = self._faults = None  # the old block's
+        self._K = self._idx = self._F = self._log_f = self._log_b = None  # the old block's
         raw = self._raw(b)
         forced = self._in_force(raw, start)
         if b >= self._stats.stat_blocks:
@@ -295,21 +295,24 @@ class Network:
         clamped, delay = forced[2], forced[3]
         i0, i1, f = _grid_indices(delay, self.h, start)
 
-        faults_log = None
-        kj_used = kj
-        held = None
-        if self._fault_spec is not None:   # for the log: k_j as written, active, lost, held
+        kj_used, lost, held = kj, None, None
+        if self._fault_spec is not None:
             i0, i1, f, kj_used, lost, held = fold(self._fault_spec, i0, i1, f, kj, self.senders, self.h,
                                                   start=start, n_rows=self.n_steps + 1, carry=self._carry)
-            faults_log = (kj.copy(), (kj != 0) & ~lost, lost, held)
+        # what the log says of each link (the one place of the rule), per step (rows) and link:
+        # floats delay_s, weight = k_j as written; bools active = k_j != 0 and this step's sample
+        # arrived, clamped, lost, held (without faults nothing is either)
+        none = np.zeros(kj.shape, dtype=bool)
+        lost_l, held_l = (none if lost is None else lost), (none if held is None else held)
+        log_f = np.stack([delay, kj], axis=1)
+        log_b = np.stack([(kj != 0) & ~lost_l, clamped, lost_l, held_l], axis=1)
         idx = self._map(start, stop, i0, i1, held)
         K = np.zeros((stop - start, n))
         np.add.at(K, (slice(None), self.receivers), ki)  # in link order; off links count too
         ks_on = np.where(kj_used != 0, ks, 0.0)
         F = np.stack([f, kj_used, ks_on], axis=2).reshape(stop - start, 3 * L)
-        self._clamped, self._delay, self._K, self._idx, self._F = clamped, delay, K, idx, F
-        self._faults = faults_log
-        for a in (self._clamped, self._delay, self._K, self._idx, self._F, *(self._faults or ())):
+        self._K, self._idx, self._F, self._log_f, self._log_b = K, idx, F, log_f, log_b
+        for a in (K, idx, F, log_f, log_b):
             a.flags.writeable = False
         self._start, self._end = start, stop
 
@@ -460,16 +463,11 @@ class Network:
 
     # --------------------------------------------------------------- logging
     def _link_rows(self, k: int, caller: str) -> tuple:
-        """The six link columns at t_k as rows of the tables (views where the tables hold them):
-        delay_s, weight, active, clamped, lost, held. The one place of the no-fault rule:
-        weight = k_j as written, active = k_j != 0, nothing lost or held."""
+        """The six link columns at t_k, views of the block's tables (_prepare makes them):
+        delay_s, weight, active, clamped, lost, held."""
         r = self._row(k, caller)
-        if self._faults is None:
-            w = self._F[r, 1::3]
-            none = np.zeros(self.n_links, dtype=bool)
-            return self._delay[r], w, w != 0, self._clamped[r], none, none
-        kj, active, lost, held = self._faults
-        return self._delay[r], kj[r], active[r], self._clamped[r], lost[r], held[r]
+        f, b = self._log_f[r], self._log_b[r]
+        return f[0], f[1], b[0], b[1], b[2], b[3]
 
     def link_state(self, k: int):
         """For logging at t_k (k in the block in force): (delay_s (L,) in force (jitter added,
@@ -486,8 +484,10 @@ class Network:
     def link_columns(self, k: int) -> tuple:
         """link_state(k) and link_faults(k) as six lists of Python values (delay_s, weight
         floats; active, clamped, lost, held bools), read once from the tables: what the log
-        takes, without the copies of the two arrays-returning methods."""
-        return tuple(a.tolist() for a in self._link_rows(k, "link_columns"))
+        takes, in two numpy calls (a float and a bool table per step)."""
+        r = self._row(k, "link_columns")
+        (d, w), (a, c, lost, held) = self._log_f[r].tolist(), self._log_b[r].tolist()
+        return d, w, a, c, lost, held
 
     @property
     def clamp_count(self) -> np.ndarray:

@@ -223,7 +223,7 @@ def test_no_faults_and_empty_faults_build_the_same_tables():
     N = 100
     make = two_links(N)
     a, b = make("python"), make("python", dropouts=(), silent=())
-    for x, y in ((a._idx, b._idx), (a._F, b._F), (a._K, b._K), (a._delay, b._delay)):
+    for x, y in ((a._idx, b._idx), (a._F, b._F), (a._K, b._K), (a._log_f, b._log_f), (a._log_b, b._log_b)):
         np.testing.assert_array_equal(x, y)
 
 
