@@ -131,8 +131,9 @@ MEMORY = textwrap.dedent("""
     net = make_network(sc)
     push, rows, state, faults = net.push, net.coordination_rows, net.link_state, net.link_faults
     for k in range(sc.simulation.n_steps + 1):
-        push(k, s)
-        rows(k)
+        push(k, s)              # every step: the history ring and each block's tables
+        if k % 10 == 0:         # rows make only short-lived lists: every 10th step catches a
+            rows(k)             # leak of 1 kB a call; every step, traced, took 30-60 s a run
         if k % 1000 == 0:
             state(k), faults(k)
     print(tracemalloc.get_traced_memory()[1])
