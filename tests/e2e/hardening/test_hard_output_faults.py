@@ -161,7 +161,9 @@ DRIVER = textwrap.dedent(r"""
                 os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=60)
             t0 = time.monotonic()            # the log's process, if alive, ends within moments
-            while any(p.name.endswith(".part") for p in m.iterdir()) and time.monotonic() - t0 < 30:
+            # (after killpg none is: SIGKILL reached the whole group at once, and its .part stays)
+            while (case == "killed" and any(p.name.endswith(".part") for p in m.iterdir())
+                   and time.monotonic() - t0 < 30):
                 time.sleep(0.05)
             report.update(code=proc.returncode, files=sorted(os.listdir(m)))
             if (m / "r.failed.mcap").exists():
