@@ -1,13 +1,15 @@
 # Everything a fresh clone needs: `make run` and `make test`.
-# Two installs, each with its own stamp: `make run` (and build, validate, bench, reproduce) the
+# Three installs, each with its own stamp: `make run` (and build, validate, reproduce) the
 # runtime dependencies only (pip install -e .); `make test` also the test extras (-e '.[test]':
-# pytest, scipy, pyarrow, libcosimpy, ecospy, nbclient, ...). Editing pyproject.toml redoes both.
+# pytest, scipy, pyarrow, libcosimpy, ecospy, nbclient, ...); `make test` and `make bench`
+# Basilisk (the extra `basilisk`). Editing pyproject.toml redoes them.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 RUN_STAMP  := $(VENV)/.installed-run
 TEST_STAMP := $(VENV)/.installed-test
+BSK_STAMP  := $(VENV)/.installed-basilisk
 
 .PHONY: install install-test bytecode run test build validate bench clean
 
@@ -18,13 +20,16 @@ $(RUN_STAMP): pyproject.toml | $(BIN)/python
 	$(PIP) -e .
 	touch $(RUN_STAMP)
 
-# The test extras, then Basilisk (the oracle of tests/e2e/test_perf_oracles.py), pinned in the
-# `basilisk` extra and installed without its own dependencies, whose pins conflict with ours
-# (pyproject.toml says which); the extra lists the one it needs to import beside ours.
-$(TEST_STAMP): pyproject.toml $(RUN_STAMP)
+$(TEST_STAMP): pyproject.toml $(RUN_STAMP) $(BSK_STAMP)
 	$(PIP) -e '.[test]'
-	$(PIP) --no-deps $$($(BIN)/python -c "import tomllib; print(*tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['basilisk'])")
 	touch $(TEST_STAMP)
+
+# Basilisk (the oracle of tests/e2e/test_perf_oracles.py, the peer of benchmarks/bench_basilisk.py),
+# pinned in the `basilisk` extra and installed without its own dependencies, whose pins conflict
+# with ours (pyproject.toml says which); the extra lists the one it needs to import beside ours.
+$(BSK_STAMP): pyproject.toml $(RUN_STAMP)
+	$(PIP) --no-deps $$($(BIN)/python -c "import tomllib; print(*tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['basilisk'])")
+	touch $(BSK_STAMP)
 
 install: $(RUN_STAMP)
 
@@ -48,7 +53,7 @@ run: install bytecode
 test: install-test bytecode
 	$(BIN)/python -m pytest
 
-bench: install bytecode
+bench: install $(BSK_STAMP) bytecode
 	$(BIN)/python benchmarks/run_all.py
 
 clean:

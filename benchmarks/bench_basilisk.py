@@ -10,7 +10,7 @@ recorded every step, each case a whole process (Python start, `import Basilisk`,
             the |u_k| <= 1 N m limit) reading every hub's state and setting its torque every
             step, ExecuteSimulation 0.01 s at a time (what our controller would be in Basilisk);
 against `swarm-run scenarios/paper.yaml` (FMU engine, MCAP written) and `--engine direct`.
-Needs bsk 2.12.1 (`pip install --no-deps bsk==2.12.1 colorama==0.4.6`, as `make test` does; README "Dependencies").
+Needs bsk 2.12.1 (`pip install --no-deps bsk==2.12.1 colorama==0.4.6`, as `make test` and `make bench` do; README "Dependencies").
 
 Run: .venv/bin/python benchmarks/bench_basilisk.py [--repeats 3]
 """
@@ -120,7 +120,7 @@ def main(argv=None):
     try:
         import Basilisk  # noqa: F401
     except ImportError:
-        print("SKIP: bsk (Basilisk) is not installed: pip install --no-deps bsk==2.12.1 colorama==0.4.6, as make test does")
+        print("SKIP: bsk (Basilisk) is not installed: pip install --no-deps bsk==2.12.1 colorama==0.4.6, as make test and make bench do")
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         run = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(PAPER), "-q"]

@@ -226,7 +226,7 @@ def main(argv=None):
         row("`--engine direct` vs Basilisk's all-C++ loop", f"{wp['direct']:.2f} s vs {wp['bsk_cpp']:.2f} s = "
             f"{wp['direct'] / wp['bsk_cpp']:.2f}x", "< 1x", wp["direct"] < wp["bsk_cpp"])
     else:
-        print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1 colorama==0.4.6`, as `make test` does) | | |")
+        print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1 colorama==0.4.6`, as `make test` and `make bench` do) | | |")
     text, ok = logging_row(lg)
     row(f"MCAP logging share of the run (paper, FMU engine, master loop, medians of {max(R, 5)}; {lg['kind']})",
         text, "<= 5 %", ok)
