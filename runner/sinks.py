@@ -46,8 +46,8 @@ class McapSink:
 
     def _gather(self, plant) -> bool:
         """A recorder in a process of its own (BackgroundRecorder.gather) and a plant whose
-        values are one array (FmuPlant.values, n_values, state_slots): the recorder is told where each
-        step's states are, and gathers them there itself; True if so."""
+        values are one array (FmuPlant.values, n_values, state_slots): the recorder is told
+        where each step's states are, and gathers them there itself; True if so."""
         if not (self.rec_pairs and hasattr(self.rec, "write_values") and hasattr(plant, "n_values")):
             return False
         self.rec.gather(plant.n_values, [_STATE_ORDER(ix) for ix in plant.state_slots], plant.ref_slots[0:6],
