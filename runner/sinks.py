@@ -32,10 +32,13 @@ class McapSink:
             return
         if self._gathered is None:
             self._gathered = self._gather(plant)
-        links = LinkColumns(*network.link_columns(k))
         if self._gathered:             # one copy of the plant's values crosses: the states there
+            f, b = network.link_bytes(k)     # and the links' columns as the tables' bytes
+            n = network.n_links
+            links = LinkColumns(f[:8 * n], f[8 * n:], b[:n], b[n:2 * n], b[2 * n:3 * n], b[3 * n:])
             self.rec.write_values(round(t * 1e9), plant.values(), None, links)
             return
+        links = LinkColumns(*network.link_columns(k))
         xs, flat = plant.x, _STATE_ORDER
         states = [flat((*x, *o, *si)) for x, o, si in zip(xs, plant.out, s)]
         ref = plant.ref

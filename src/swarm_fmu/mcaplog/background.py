@@ -56,7 +56,10 @@ def _plain(values, kind) -> list:
 def _column(values, kind):
     """A link column for the pipe: a list as the bytes of an array of doubles (``kind`` float)
     or of unsigned bytes (bool), made in C rather than value by value, with the values float()
-    and bool() give; else plain (_plain)."""
+    and bool() give; bytes as they are (already native doubles, or bytes of 0 or 1:
+    Network.link_bytes); else plain (_plain)."""
+    if type(values) is bytes:
+        return ("d", values) if kind is float else ("B", values)
     if type(values) is list:
         try:
             return ("d", array("d", values).tobytes()) if kind is float else ("B", array("B", values).tobytes())

@@ -489,6 +489,12 @@ class Network:
         (d, w), (a, c, lost, held) = self._log_f[r].tolist(), self._log_b[r].tolist()
         return d, w, a, c, lost, held
 
+    def link_bytes(self, k: int) -> tuple[bytes, bytes]:
+        """link_columns(k) as the tables' native bytes, for a log in another process: (delay_s
+        then weight, 2L doubles; active, clamped, lost, held, 4L bytes of 0 or 1)."""
+        r = self._row(k, "link_bytes")
+        return self._log_f[r].tobytes(), self._log_b[r].tobytes()
+
     @property
     def clamp_count(self) -> np.ndarray:
         """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0.

@@ -226,8 +226,9 @@ def test_numpy_scalars_and_ints_make_the_same_bytes(tmp_path, swarm):
 def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_path):
     """write_values: the states, the reference and the extras gathered in the child from one
     bytes copy of a plant's values (gather's layout: any order, slots shared and scattered),
-    links as lists (sent as arrays' bytes) and as numpy columns, NaN and -0.0 included: the
-    bytes McapRecorder writes from the same values given one by one."""
+    links as lists (sent as arrays' bytes), as numpy columns and as the columns' native bytes
+    (the sink's form: Network.link_bytes), NaN and -0.0 included: the bytes McapRecorder writes
+    from the same values given one by one."""
     import struct
     sats, links = ("a", "b", "c"), (("a", "b"), ("b", "c"), ("c", "a"))
     comps = [("/sat/a/wheels", (("h_B", 3), ("power", 1)))]
@@ -243,20 +244,23 @@ def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_pat
         lost = [k % 7 == 0, False, k % 3 == 0]
         cols = ([0.1 * k, 0.2, 0.0], [1.0, 0.5, 0.0], [True, False, k % 2 == 0], [False, True, False], lost,
                 [False, k % 5 == 0, False])
+        sent = LinkColumns(*cols)
+        if k % 3 == 2:
+            sent = LinkColumns(*(np.array(c, dtype=float if i < 2 else bool).tobytes() for i, c in enumerate(cols)))
         if k % 2:
             cols = tuple(np.array(c) for c in cols)
-        frames.append((k * 10_000_000, v, LinkColumns(*cols)))
+        frames.append((k * 10_000_000, v, LinkColumns(*cols), sent if k % 3 == 2 else LinkColumns(*cols)))
     kw = dict(components=comps)
     with McapRecorder(tmp_path / "a.mcap", sats, links, **kw) as rec:
-        for t, v, lc in frames:
+        for t, v, lc, _ in frames:
             states = [tuple(v[i] for i in ix) for ix in layout]
             rec.write_step(t, states, ([v[i] for i in ref[:3]], [v[i] for i in ref[3:]]),
                            pair_angles_deg([s[0:3] for s in states]), lc, [v[i] for i in extras])
     bg = BackgroundRecorder(tmp_path / "b.mcap", sats, links, **kw)
     bg.measures_pairs(None)
     bg.gather(size, layout, ref, extras)
-    for t, v, lc in frames:
-        bg.write_values(t, struct.pack(f"{size}d", *v), None, lc)
+    for t, v, _, sent in frames:
+        bg.write_values(t, struct.pack(f"{size}d", *v), None, sent)
     bg.close()
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
     assert bg.steps == 150

@@ -42,6 +42,9 @@ def drive(net, hist):
         assert [list(c) for c in cols] == logged
         assert [type(v) for c in cols[:2] for v in c] == [float] * (2 * net.n_links)
         assert [type(v) for c in cols[2:] for v in c] == [bool] * (4 * net.n_links)
+        f, b = net.link_bytes(k)         # the same, as the bytes a log in another process takes
+        assert np.frombuffer(f, dtype=np.float64).tolist() == cols[0] + cols[1]
+        assert list(map(bool, b)) == cols[2] + cols[3] + cols[4] + cols[5] and set(b) <= {0, 1}
         out.append((net.coordination_rows(k), *logged))
     return out
 
