@@ -330,5 +330,3 @@ class BackgroundRecorder:
         except ChildProcessError:
             pass
 
-
-# ---- the child ---------------------------------------------------------------------------------
