@@ -83,7 +83,7 @@ def logging_share(repeats, tmp, t_end=100.0):
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
     where a core is free); from opening the log to closing it. Medians of: the wall time, this
     process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
-    time inside the sink and the close, and the CPU time of the log's own process (0 in process).
+    time inside the sink on the steps it logs and in the close, and the CPU time of the log's own process (0 in process).
     Returns the shares of the run with the log: wall, CPU of this process, sink, log process."""
     import resource
     from swarm_fmu.scenario.loader import load_scenario
@@ -111,9 +111,11 @@ def logging_share(repeats, tmp, t_end=100.0):
                 kind = type(rec).__name__
                 sink, clock = McapSink(rec, sim.log_every, sim.n_steps), time.process_time
 
-                def timed(*a, sink=sink, clock=clock, spent=spent):
+                def timed(k, *a, sink=sink, clock=clock, spent=spent, every=sim.log_every, last=sim.n_steps):
+                    if k % every and k != last:    # not logged: not timed (2 clock reads cost more)
+                        return sink(k, *a)
                     c = clock()
-                    sink(*a)
+                    sink(k, *a)
                     spent[0] += clock() - c
                 sinks.insert(0, timed)
             run(sc, plant, net, sinks)
