@@ -49,6 +49,7 @@ import numpy as np
 
 from ..core.grid import SNAP
 from .faults import Carry, LinkFaults, fold
+from .link_stats import LinkStats
 
 #: backend "auto" uses plain Python floats up to this many links, numpy above
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
@@ -73,10 +74,6 @@ def _grid_indices(delay_eff: np.ndarray, h: float, start: int = 0):
 def _whole(arrays):
     """A source of link tables that slices whole-grid arrays."""
     return lambda start, stop: tuple(a[start:stop] for a in arrays)
-
-
-class _Stats:
-    """What the warnings and clamp_count say so far (Network._accumulate)."""
 
 
 class Network:
@@ -174,16 +171,8 @@ class Network:
         self._rcv_list = rcv.tolist()
 
         # --- what the warnings and clamp_count say, accumulated block by block ---
-        self._stats = st = _Stats()                # (few attributes on self: faster lookups)
-        st.names = [f"link {a + 1}->{b + 1}" for a, b in zip(snd.tolist(), rcv.tolist())]  # 1-based
-        st.stat_blocks = 0                         # blocks accumulated so far
-        st.stat_prev = None                        # last two clamped delay rows (as written) so far
-        st.clamp_w = np.zeros(L, dtype=np.int64)   # delay < 0 as written
-        st.clamp_eff = np.zeros(L, dtype=np.int64)  # delay (+ jitter) < 0
-        st.ks_off = np.zeros(L, dtype=np.int64)    # k_s != 0 where k_j == 0
-        st.gmax = np.full(L, -np.inf)              # largest dT/dt, its step, first step >= 1
-        st.gmax_k = np.zeros(L, dtype=np.int64)
-        st.g1_k = np.full(L, -1, dtype=np.int64)
+        self._stats = LinkStats([f"link {a + 1}->{b + 1}" for a, b in zip(snd.tolist(), rcv.tolist())],
+                                self.n_steps, self.h, self._n_blocks)   # satellites from 1
 
         # --- the history of s: 2 L held samples, then a ring of R steps of n senders ---
         self._P = 2 * L                            # row 2 l: link l's held i0 sample, 2 l + 1: i1
@@ -246,33 +235,11 @@ class Network:
     def _accumulate(self, b, raw, forced):
         """Add block b to what the warnings and clamp_count say (blocks in order, each once)."""
         clamped_w, delay_w, clamped, _ = forced
-        kj, ks = raw[2], raw[3]
-        start = b * self._B
-        self._stats.clamp_w += clamped_w.sum(axis=0)
-        self._stats.clamp_eff += clamped.sum(axis=0)
-        self._stats.ks_off += np.count_nonzero((kj == 0) & (ks != 0), axis=0)
-        # np.gradient on the whole grid, a block at a time: a block's last row waits for the
-        # next block's first (the rows kept from before are the grid's rows start - 2, start - 1)
-        seg = delay_w if self._stats.stat_prev is None else np.concatenate([self._stats.stat_prev, delay_w])
-        if self.n_steps >= 1 and self.n_links:
-            p = seg.shape[0] - delay_w.shape[0]
-            lo, hi = max(p - 1, 0), seg.shape[0] - (b < self._n_blocks - 1)
-            if hi > lo:
-                grad = np.gradient(seg, self.h, axis=0)[lo:hi]
-                k0, cols = start - p + lo, np.arange(self.n_links)
-                m = np.argmax(grad, axis=0)
-                better = grad[m, cols] > self._stats.gmax
-                self._stats.gmax = np.where(better, grad[m, cols], self._stats.gmax)
-                self._stats.gmax_k = np.where(better, k0 + m, self._stats.gmax_k)
-                ge = grad >= 1.0
-                new = ge.any(axis=0) & (self._stats.g1_k < 0)
-                self._stats.g1_k = np.where(new, k0 + np.argmax(ge, axis=0), self._stats.g1_k)
-        self._stats.stat_prev = seg[-2:].copy()
-        self._stats.stat_blocks = b + 1
+        self._stats.add(b, b * self._B, raw[2], raw[3], clamped_w, delay_w, clamped)
 
     def _stats_all(self):
         """Accumulate the blocks the run has not reached yet (for warnings, clamp_count)."""
-        for b in range(self._stats.stat_blocks, self._n_blocks):
+        for b in range(self._stats.blocks, self._n_blocks):
             raw = self._raw(b)
             self._accumulate(b, raw, self._in_force(raw, b * self._B))
 
@@ -289,7 +256,7 @@ class Network:
         self._K = self._idx = self._F = self._log_f = self._log_b = None  # the old block's
         raw = self._raw(b)
         forced = self._in_force(raw, start)
-        if b >= self._stats.stat_blocks:
+        if b >= self._stats.blocks:
             self._accumulate(b, raw, forced)
         _, ki, kj, ks, _ = raw
         clamped, delay = forced[2], forced[3]
@@ -510,16 +477,4 @@ class Network:
         delays and weights as given: jitter and other faults are not judged. About the
         whole grid: blocks the run has not reached yet are evaluated for it."""
         self._stats_all()
-        out, size, h = [], self.n_steps + 1, self.h
-        for l, name in enumerate(self._stats.names):
-            c = int(self._stats.clamp_w[l])
-            if c:
-                out.append(f"{name}: delay < 0 on {c} of {size} grid steps, clamped to 0 s")
-            if self._stats.g1_k[l] >= 0:
-                t_max, first = float(self._stats.gmax_k[l]) * h, float(self._stats.g1_k[l]) * h
-                out.append(f"{name}: dT/dt reaches {self._stats.gmax[l]:.4g} at t={t_max:.6g} s "
-                           f"(>= 1 from t={first:.6g} s; Theorem 1 needs dT/dt < 1)")
-            c = int(self._stats.ks_off[l])
-            if c:
-                out.append(f"{name}: k_s != 0 on {c} grid steps where k_j = 0; ignored (link off)")
-        return out
+        return self._stats.warnings()
