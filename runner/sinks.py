@@ -33,9 +33,7 @@ class McapSink:
         if self._gathered is None:
             self._gathered = self._gather(plant)
         if self._gathered:             # one copy of the plant's values crosses: the states there
-            f, b = network.link_bytes(k)     # and the links' columns as the tables' bytes
-            n = network.n_links
-            links = LinkColumns(f[:8 * n], f[8 * n:], b[:n], b[n:2 * n], b[2 * n:3 * n], b[3 * n:])
+            links = LinkColumns(*network.link_byte_columns(*network.link_bytes(k)))   # the tables' bytes
             self.rec.write_values(round(t * 1e9), plant.values(), None, links)
             return
         links = LinkColumns(*network.link_columns(k))

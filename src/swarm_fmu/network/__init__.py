@@ -2,6 +2,7 @@
 
 - ``block``: :class:`Network`, per-link delay lines and switching weights, stepped by the master;
 - ``faults``: :class:`LinkFaults`, packet loss, jitter, drop-outs and silent senders folded in;
+- ``link_stats``: what the warnings say of the links' tables (clamped delays, dT/dt >= 1), block by block;
 - ``make``: a scenario's links evaluated on the time grid, once, into a ready :class:`Network`;
 - ``tables``: the same evaluation as a file (the network FMU of the SSP export loads it).
 """

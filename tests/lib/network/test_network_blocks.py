@@ -45,6 +45,8 @@ def drive(net, hist):
         f, b = net.link_bytes(k)         # the same, as the bytes a log in another process takes
         assert np.frombuffer(f, dtype=np.float64).tolist() == cols[0] + cols[1]
         assert list(map(bool, b)) == cols[2] + cols[3] + cols[4] + cols[5] and set(b) <= {0, 1}
+        assert [np.frombuffer(c, dtype=np.float64 if i < 2 else np.uint8).tolist() for i, c in
+                enumerate(net.link_byte_columns(f, b))] == [list(c) for c in cols]
         out.append((net.coordination_rows(k), *logged))
     return out
 
