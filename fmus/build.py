@@ -8,6 +8,7 @@ package, `swarm_fmu_<ModelIdentifier>_<hash>` (hash of everything staged into it
         core/        a copy of swarm_fmu.core (plain Python), with the compiled hot
                      modules beside it where Cython and cc are at hand (compiled_core.py)
         swarm_fmu_slave.py, <script>.py            the shared base and the FMU script
+        swarm_fmu_fsm.py, _fast, _snapshot, _xml   the base's parts (stage.BASE_PARTS)
     resources/swarm_fmu_<Model>_<hash>_slave.py   the entry module named in slavemodule.txt
     resources/swarm_fmu_python.txt                the libpython and home this was built with
     binaries/linux64/<Model>.so                   the native loader (fmus/loader/), compiled here
@@ -38,7 +39,7 @@ import zipfile
 from pathlib import Path
 
 from . import cache_prune, compiled_core
-from .stage import (BASE, LOADER_SRC, BuildError, _libpython, _model_description,  # noqa: F401
+from .stage import (BASE, LOADER_SRC, BuildError, _libpython, _model_description, base_files,  # noqa: F401
                     _pythonfmu_dir, pythonfmu_runtime, stage_fmu)
 
 HERE = Path(__file__).resolve().parent
@@ -79,7 +80,7 @@ def source_hash(src_dir=None) -> str:
     import swarm_fmu
     h = hashlib.sha256(f"{pythonfmu.__version__} {swarm_fmu.__version__} {sys.version_info[:2]} "
                        f"{_libpython() or ''} {compiled_core.key()}".encode())
-    files = ([src / s for s in SCRIPTS.values()] + [src / BASE.name, LOADER_SRC, Path(__file__), HERE / "stage.py"]
+    files = ([src / s for s in SCRIPTS.values()] + base_files(src / BASE.name) + [LOADER_SRC, Path(__file__), HERE / "stage.py"]
              + compiled_core.core_sources() + pythonfmu_runtime() + _pythonfmu_binaries())
     for f in files:
         h.update(f.name.encode())

@@ -20,6 +20,8 @@ from . import compiled_core
 
 HERE = Path(__file__).resolve().parent
 BASE = HERE / "swarm_fmu_slave.py"
+#: the base's parts, modules beside it that it imports (relative imports: no renaming needed)
+BASE_PARTS = ("swarm_fmu_fsm.py", "swarm_fmu_fast.py", "swarm_fmu_snapshot.py", "swarm_fmu_xml.py")
 LOADER_SRC = HERE / "loader" / "swarm_fmu_loader.c"
 PYTHON_RECORD = "swarm_fmu_python.txt"  #: resources/ file: libpython=, home=, version= (read by the loader)
 THIRD_PARTY = {"numpy"}                 #: packages an FMU may take from the host (the network FMU)
@@ -31,6 +33,12 @@ DECREF_BUG_VERSIONS = {"0.7.0"}
 
 class BuildError(RuntimeError):
     """The FMU cannot be built (e.g. its code imports a module it does not bundle)."""
+
+
+def base_files(base=BASE) -> list[Path]:
+    """The shared base's files: the base module, then its parts (BASE_PARTS) beside it."""
+    base = Path(base)
+    return [base] + [base.parent / name for name in BASE_PARTS]
 
 
 def _pythonfmu_dir() -> Path:
@@ -140,7 +148,7 @@ def _build_id(model, script, modules, base=BASE) -> str:
     """Hash of what goes into one FMU: its name, code, pythonfmu, the loader, the Python version."""
     import pythonfmu
     h = hashlib.sha256(f"{model} {pythonfmu.__version__} {sys.version_info[:2]} {compiled_core.key()}".encode())
-    files = [Path(script), Path(base), LOADER_SRC, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + compiled_core.core_sources()
+    files = [Path(script), *base_files(base), LOADER_SRC, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + compiled_core.core_sources()
     for m in modules:
         m = Path(m)
         files += sorted(p for p in m.rglob("*.py") if "__pycache__" not in p.parts) if m.is_dir() else [m]
@@ -227,7 +235,8 @@ def stage_fmu(model: str, script, root, modules=(), data_files=(), base=BASE) ->
     _copy_tree(compiled_core.core_dir(), code / "core")
     for f in compiled_core.extension_files(compiled_core.build()):
         shutil.copy2(f, code / "core" / f.name)      # preferred by import over the .py beside it
-    shutil.copy2(base, code / BASE.name)
+    for f in base_files(base):
+        shutil.copy2(f, code / f.name)
     shutil.copy2(script, code / script.name)
     for m in modules:
         _copy_tree(Path(m), code / Path(m).name)

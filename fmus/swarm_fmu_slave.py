@@ -3,39 +3,19 @@
 What it adds to pythonfmu's Fmi2Slave:
 - every Real lives in one flat array `self.r` (array.array('d'), nan for the other types),
   indexed by value reference, with fast `get_real`/`set_real` overrides (no per-variable lambda
-  calls on the hot path), shared with the native loader (the fast path, below);
+  calls on the hot path), shared with the native loader (the fast path: swarm_fmu_fast.py);
 - vector variables `name[1]..name[n]` registered in one call, each Real with its unit
   (`UnitDefinitions` with SI base-unit exponents, `unit=` and `displayUnit=` in the XML);
-- a strict FMI 2.0 Co-Simulation state machine (below);
+- a strict FMI 2.0 Co-Simulation state machine (swarm_fmu_fsm.py);
 - get/set FMU state capture the whole internal state (pythonfmu's default restores only
   settable variables), JSON-serialisable, the state machine's state included;
 - ModelStructure declares each output's direct dependencies on inputs.
 
-The state machine (FMI 2.0, section 4.2.4). States: Instantiated, InitializationMode,
-StepComplete, StepFailed (after a doStep returned fmi2Discard), Terminated, Error. Allowed:
-
-    setupExperiment, enterInitializationMode   Instantiated
-    exitInitializationMode                     InitializationMode
-    setReal/Integer/Boolean/String             Instantiated, InitializationMode (inputs and
-                                               parameters), StepComplete (inputs only: every
-                                               parameter here is fixed)
-    getReal/Integer/Boolean/String             InitializationMode, StepComplete, StepFailed,
-                                               Terminated, Error
-    doStep                                     StepComplete, communicationStepSize finite and
-                                               > 0, currentCommunicationPoint finite
-    terminate                                  StepComplete, StepFailed
-    get/setFMUstate, reset, freeInstance       every state (setFMUstate restores the state's
-                                               state machine too; reset is pythonfmu's: a new
-                                               Python instance, back to Instantiated)
-
-Anything else is refused: an illegal call sequence, an unknown value reference or one of
-another type, setReal on an output, on a fixed parameter after exitInitializationMode, a
-non-finite Real parameter (`+inf` only where a parameter says so), an Integer parameter outside
-its [min, max] (declared in the XML), parameters the model's `validate()` rejects. A refused
-call has no effect, logs exactly one message through the FMI logger, "<instance>: <fmi2Function>:
-<variable>: <rule>", with the call's status (fmi2Error; fmi2Discard for a step the model could
-not complete), and an fmi2Error moves the instance to the Error state (sticky, as FMI 2.0 and
-the reference FMUs have it: only get, setFMUstate, reset and freeInstance work there).
+Its parts are modules of their own, bundled beside it in every .fmu: the state machine's states
+and where each call is allowed (swarm_fmu_fsm.py), the fast path's block and registration
+(swarm_fmu_fast.py), get/set FMU state (swarm_fmu_snapshot.py), the model description's units
+and dependencies (swarm_fmu_xml.py). This module declares the variables, answers get/set and
+the life-cycle calls, and refuses what the state machine does not allow.
 
 How the status reaches the host. pythonfmu 0.7.0's binary (PySlaveInstance.cpp, fmi2.cpp) maps
 a Python call that returns to fmi2OK, a doStep returning False to fmi2Discard, and any Python
@@ -52,162 +32,22 @@ Without the loader (the FMU was built where no C compiler was found), the host t
 pythonfmu's binary directly: a refused doStep returns fmi2Discard, every other refused call
 fmi2OK, and the fmi2Error message reaches the host's logger only if it instantiated with
 loggingOn = true.
-
-The fast path. Once a slave is constructed (every variable declared), `_share` fixes the size of
-`self.r` (a memoryview pins it: it is never resized or moved) and builds `self._ctl`, a uint32
-array: magic, n, mode, stale bits, then per value reference a get flag and a set flag (layout in
-fmus/loader/swarm_fmu_loader.c). While pythonfmu instantiates (or resets) the slave, `_register`
-hands both addresses to the loader in front of pythonfmu (binaries/linux64/<model>.so, already
-loaded, through ctypes); only the loader instantiating on this thread takes them. From then on
-the loader answers, in C and without entering Python:
-- fmi2GetReal in StepComplete when every value reference is a Real whose stale bits are clear;
-- fmi2SetReal in StepComplete when every value reference is an input (it stores the values and
-  raises the inputs' stale bits, as set_real does);
-- fmi2DoStep of a model with `pure_step` (the controller) in StepComplete, with no stale bit
-  raised and a finite step > 0 at a finite time (its doStep then does nothing);
-which is exactly what this base would answer (it logs nothing there). Everything else, a call in
-another state, n = 0, an unknown or non-Real value reference, a set on an output or a parameter,
-an output with a stale bit raised (the model computes it in `refresh`, then later gets are
-served in C), a refused call, goes through pythonfmu to this base, unchanged. Lazy outputs: an
-input declared with `raises=bits` raises those stale bits when set (here or in the loader); an
-output declared with `needs=bits` is computed by `refresh(vrs, bits)` before it is read; the
-model clears the bits when it computes. `_enter` keeps the loader's mode current (only
-StepComplete allows the fast path); get/set FMU state capture and restore the stale bits. A
-subclass that overrides get_real gets no fast gets, set_real or inputs_set no fast sets (unless
-it declares `eager_refresh`: its inputs_set computes at once what refresh would later, from the
-same values), do_step or step no fast doSteps. Without a loader (built without a C compiler, the
-build's own instantiation, a slave made in-process) nothing registers and every call goes
-through pythonfmu as before.
 """
-import json
 import math
-import os
 import traceback
 from array import array
-from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean, String
+from pythonfmu import Fmi2Slave, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Status
 
-PARAM, INPUT, OUTPUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+from .swarm_fmu_fast import FAST_FLAG, FAST_GET, FAST_MAGIC, FAST_SET, FAST_STEP, MODE, STALE, declared, register
+from .swarm_fmu_fsm import (ERROR, GET_STATES, INITIALIZATION_MODE, INPUT, INSTANTIATED, OUTPUT, PARAM,  # noqa: F401
+                            SET_STATES, STEP_COMPLETE, STEP_FAILED, TERMINATED, WHERE)
+from .swarm_fmu_snapshot import FmuStateMixin
+from .swarm_fmu_xml import UNITS, ModelXmlMixin
 
-INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE = "Instantiated", "InitializationMode", "StepComplete"
-STEP_FAILED, TERMINATED, ERROR = "StepFailed", "Terminated", "Error"
-DESCRIBING = "Describing"            # internal: pythonfmu reads the start values for the XML
-STATES = {s: s for s in (INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR)}
-SET_STATES = frozenset((INSTANTIATED, INITIALIZATION_MODE, STEP_COMPLETE))
-GET_STATES = frozenset((INITIALIZATION_MODE, STEP_COMPLETE, STEP_FAILED, TERMINATED, ERROR, DESCRIBING))
-WHERE = {"fmi2SetupExperiment": "Instantiated", "fmi2EnterInitializationMode": "Instantiated",
-         "fmi2ExitInitializationMode": "InitializationMode", "fmi2DoStep": "StepComplete",
-         "fmi2Terminate": "StepComplete or StepFailed",
-         "set": "Instantiated, InitializationMode or StepComplete",
-         "get": "InitializationMode, StepComplete, StepFailed, Terminated or Error"}
 INF = math.inf
 EMPTY = frozenset()
-
-# Units: SI base-unit exponents (FMI 2.0 BaseUnit: kg, m, s, A, K, mol, cd, rad), optional
-# factor, and display units (name -> factor: display value = factor * value).
-DEG = 180.0 / math.pi
-UNITS = {
-    "1": ({}, 1.0, {}),
-    "s": ({"s": 1}, 1.0, {}),
-    "1/s": ({"s": -1}, 1.0, {}),
-    "1/s2": ({"s": -2}, 1.0, {}),
-    "rad": ({"rad": 1}, 1.0, {"deg": DEG}),
-    "rad/s": ({"s": -1, "rad": 1}, 1.0, {"deg/s": DEG}),
-    "rad/s2": ({"s": -2, "rad": 1}, 1.0, {"deg/s2": DEG}),
-    "deg": ({"rad": 1}, math.pi / 180.0, {}),
-    "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0, {}),
-    "N.m.s": ({"kg": 1, "m": 2, "s": -1}, 1.0, {}),
-    "kg.m2": ({"kg": 1, "m": 2}, 1.0, {}),
-}
-DISPLAY = {"rad": "deg", "rad/s": "deg/s"}     # displayUnit of variables in these units
-
-
-# The block shared with the native loader (fmus/loader/swarm_fmu_loader.c, "The fast path").
-FAST_MAGIC = 0x53574650              # ctl[0]; ctl[1] = n, ctl[2] = mode, ctl[3] = stale bits
-FAST_GET, FAST_SET, FAST_STEP = 1, 2, 4
-FAST_FLAG, FAST_BITS = 0x80000000, 0x7FFFFFFF
-MODE, STALE, HDR = 2, 3, 4
-REGISTER = "swarm_fmu_loader_register"
-_loaders = {}                        # dlopen handle -> ctypes library: loaders that took a registration
-
-
-def _register(slave):
-    """Hand the slave's buffers to the loader instantiating it (see SwarmSlave._share): True if it
-    took them. The loader is binaries/linux64/<model>.so next to resources/, already loaded by the
-    host (RTLD_NOLOAD: nothing is loaded here), or one that took a registration before (the unpack
-    folder may be gone); only the one in fmi2Instantiate/fmi2Reset on this thread accepts."""
-    if not slave.resources or array("I").itemsize != 4 or array("d").itemsize != 8:
-        return False
-    import ctypes
-    libs = []
-    path = os.path.join(slave.resources, os.pardir, "binaries", "linux64", f"{slave.modelName}.so")
-    try:
-        libs.append(ctypes.CDLL(os.path.normpath(path), mode=os.RTLD_NOLOAD | os.RTLD_LOCAL))
-    except OSError:
-        pass
-    libs += list(_loaders.values())
-    for lib in libs:
-        try:
-            fn = getattr(lib, REGISTER)
-        except AttributeError:       # pythonfmu's binary alone (built without the loader)
-            continue
-        fn.restype, fn.argtypes = ctypes.c_int, (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32)
-        if fn(slave.r.buffer_info()[0], slave._ctl.buffer_info()[0], len(slave.r)):
-            _loaders.setdefault(lib._handle, lib)
-            return True
-    return False
-
-
-def _like(v, ref):
-    """v (from a host's FMU state) has the shape of ref (this instance's own state)."""
-    if ref is None or isinstance(ref, str):
-        return v is None or isinstance(v, str)
-    if isinstance(ref, bool):
-        return isinstance(v, bool)
-    if isinstance(ref, (int, float)):
-        return isinstance(v, (int, float)) and not isinstance(v, bool)
-    if isinstance(ref, (list, tuple)):
-        if not isinstance(v, (list, tuple)):
-            return False
-        if len(v) == len(ref):
-            return all(_like(a, b) for a, b in zip(v, ref))
-        return not ref or all(_like(a, ref[0]) for a in v)
-    if isinstance(ref, dict):
-        return isinstance(v, dict)
-    return True
-
-
-def _state_problem(state, mine, n):
-    """Why `state` cannot be a state of the instance whose own state is `mine` (n Reals), or None."""
-    if not isinstance(state, dict):
-        return f"a {type(state).__name__}, not a dict"
-    missing = [k for k in mine if k not in state]
-    if missing:
-        return f"it has no {', '.join(missing[:3])}"
-    r = state["r"]
-    if not isinstance(r, list) or len(r) != n:
-        return f"its r holds {len(r) if isinstance(r, list) else type(r).__name__} values, this FMU {n}"
-    if not all(x is None or (isinstance(x, (int, float)) and not isinstance(x, bool)) for x in r):
-        return "its r holds values that are not numbers"
-    stale = state["stale"]
-    if not (isinstance(stale, int) and not isinstance(stale, bool) and 0 <= stale <= FAST_BITS):
-        return f"stale = {stale!r}"
-    if state["fmi_state"] not in STATES:
-        return f"fmi_state = {state['fmi_state']!r}"
-    bad = [k for k in mine if k not in ("r", "stale", "fmi_state") and not _like(state[k], mine[k])]
-    if bad:
-        return f"{', '.join(bad[:3])}: not of this FMU's shape"
-    return None
-
-
-def _declared(cls, flag, *methods):
-    """cls has the class attribute `flag` true, from a class whose `methods` it still uses (a
-    subclass that overrides one of them does not inherit the promise)."""
-    owner = next((c for c in cls.__mro__ if flag in c.__dict__), None)
-    return bool(owner is not None and owner.__dict__[flag]
-                and all(getattr(cls, m) is getattr(owner, m) for m in methods))
 
 
 class _Sharing(type(Fmi2Slave)):
@@ -224,7 +64,7 @@ def _unsigned(vr):
     return vr + 2 ** 32 if isinstance(vr, int) and vr < 0 else vr
 
 
-class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
+class SwarmSlave(FmuStateMixin, ModelXmlMixin, Fmi2Slave, metaclass=_Sharing):
     """Base class: subclasses declare variables with `param`/`input`/`output` and implement
     `validate()` -> list of problems, `initialize()`, `step(t, h)` and `state_attrs`.
 
@@ -235,7 +75,6 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
 
     author = "swarm-fmu"
     license = "MIT"
-    state_attrs: tuple = ()          # internal attributes captured by get/set FMU state
     pure_step = False                # doStep does nothing when no stale bit is raised (FAST_STEP)
     eager_refresh = False            # inputs_set only computes at once what refresh would later
 
@@ -397,20 +236,20 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
             for vr in self._reals:
                 flags[vr] = FAST_FLAG | self._needs.get(vr, 0)
         if cls.set_real is SwarmSlave.set_real and (cls.inputs_set is SwarmSlave.inputs_set
-                                                    or _declared(cls, "eager_refresh", "inputs_set", "refresh")):
+                                                    or declared(cls, "eager_refresh", "inputs_set", "refresh")):
             for vr in self._inputs:
                 flags[n + vr] = FAST_FLAG | self._raises.get(vr, 0)
         self._raise = [self._raises.get(vr, 0) for vr in range(n)]
         self._need = [self._needs.get(vr, 0) for vr in range(n)]
         self._ctl = array("I", [FAST_MAGIC, n, 0, self._ctl[STALE]] + flags)
         self._pin = (memoryview(self.r), memoryview(self._ctl))  # neither can be resized now
-        pure = cls.do_step is SwarmSlave.do_step and _declared(cls, "pure_step", "step", "refresh")
+        pure = cls.do_step is SwarmSlave.do_step and declared(cls, "pure_step", "step", "refresh")
         self._fast_mode = FAST_GET | FAST_SET | (FAST_STEP if pure else 0)
         self._enter(self.state)
         # pythonfmu calls these by name on the instance: the guarded versions (never raise)
         self._get_fmu_state, self._set_fmu_state = self._guarded_get_state, self._guarded_set_state
         try:
-            self.shared = _register(self)
+            self.shared = register(self)
         except Exception:            # no ctypes, no loader: every call goes through pythonfmu
             self.shared = False
 
@@ -627,127 +466,6 @@ class SwarmSlave(Fmi2Slave, metaclass=_Sharing):
         if self.state not in (STEP_COMPLETE, STEP_FAILED):
             return self._refuse_state("fmi2Terminate", WHERE["fmi2Terminate"])
         self._enter(TERMINATED)
-
-    # ---- whole-state save/restore ------------------------------------------------------------
-    # pythonfmu 0.7.0 turns any exception of these into fmi2Fatal after releasing the Python
-    # instance, and passes whatever object the host hands it (a state of another instance, of
-    # another FMU, one deserialized from any bytes): each is checked, none raises. A state that
-    # is not one of this FMU is refused (fmi2Error) and changes nothing; bytes that are no state
-    # deserialize to None, which the loader refuses (fmi2Error) and frees.
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        try:
-            return json.dumps(state).encode("utf-8")
-        except Exception:            # not a state of ours: deserializes to None (refused)
-            return b"null"
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        try:
-            state = json.loads(bytes(data).decode("utf-8"))
-        except Exception:            # RecursionError too
-            return None
-        return state if isinstance(state, dict) else None
-
-    def _guarded_get_state(self):
-        try:
-            return type(self)._get_fmu_state(self)
-        except Exception:
-            self._refuse("fmi2GetFMUstate", f"failed: {traceback.format_exc(limit=3)}")
-            return None
-
-    def _guarded_set_state(self, state):
-        function = "fmi2SetFMUstate"
-        try:
-            mine = type(self)._get_fmu_state(self)
-            problem = _state_problem(state, mine, len(self.r))
-        except Exception:
-            problem = f"cannot be checked: {traceback.format_exc(limit=3)}"
-        if problem:
-            return self._refuse(function, f"not a state of this FMU: {problem}")
-        try:
-            type(self)._set_fmu_state(self, state)
-        except Exception:            # put back what was there, then refuse
-            why = traceback.format_exc(limit=3)
-            try:
-                type(self)._set_fmu_state(self, mine)
-            except Exception:
-                pass
-            self._refuse(function, f"restoring the state failed: {why}")
-
-    def _get_fmu_state(self):
-        reals = self._reals
-        state = {"r": [x if vr in reals else None for vr, x in enumerate(self.r)], "stale": self._ctl[STALE],
-                 "invalid": self.invalid, "fmi_state": self.state,
-                 "initialized": self.initialized, "why": self.why}
-        for name in self.state_attrs:
-            v = getattr(self, name)
-            state[name] = list(v) if isinstance(v, tuple) else v
-        return state
-
-    def _set_r(self, values):
-        """Restore self.r in place (its size is fixed: the loader holds its address); False, after
-        logging why, if the values cannot be this FMU's."""
-        if len(values) != len(self.r):
-            self._refuse("fmi2SetFMUstate", f"the state holds {len(values)} Real values, this FMU {len(self.r)}: "
-                                            f"not a state of this FMU")
-            return False
-        self.r[:] = array("d", [math.nan if x is None else x for x in values])
-        return True
-
-    def _set_fmu_state(self, state):
-        if not self._set_r(state["r"]):
-            return
-        self._ctl[STALE] = state.get("stale", 0)
-        self.invalid = state["invalid"]
-        self.initialized = state.get("initialized", self.initialized)
-        self.why = state.get("why")
-        self._enter(STATES.get(state.get("fmi_state"), self.state))
-        for name in self.state_attrs:
-            v = state[name]
-            setattr(self, name, tuple(v) if isinstance(v, list) else v)
-
-    # ---- model description: units, Integer bounds, output dependencies ---------------------------
-    def to_xml(self, model_options=dict()):
-        state = self.state
-        self._enter(DESCRIBING)      # pythonfmu reads every start value through get_*
-        try:
-            root = super().to_xml(model_options)
-        finally:
-            self._enter(state)
-        index = {vr: i + 1 for i, vr in enumerate(self.vars)}      # 1-based ScalarVariable index
-        used = sorted(set(self._units.values()))
-        units = Element("UnitDefinitions")
-        for name in used:
-            base, factor, displays = UNITS[name]
-            unit = SubElement(units, "Unit", {"name": name})
-            attrib = {k: str(v) for k, v in base.items()}
-            if factor != 1.0:
-                attrib["factor"] = repr(factor)
-            SubElement(unit, "BaseUnit", attrib)
-            for display, f in displays.items():
-                SubElement(unit, "DisplayUnit", {"name": display, "factor": repr(f)})
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
-        for vr, sv in zip(self.vars, root.find("ModelVariables")):
-            node = sv[0]
-            if vr in self._units:
-                unit = self._units[vr]
-                node.set("unit", unit)
-                if unit in DISPLAY:
-                    node.set("displayUnit", DISPLAY[unit])
-            elif vr in self._bounds:
-                node.set("min", str(self._bounds[vr][0]))
-                node.set("max", str(self._bounds[vr][1]))
-        outputs = root.find("ModelStructure/Outputs")
-        if outputs is not None:
-            for node in outputs.findall("Unknown"):
-                vr = int(node.get("index")) - 1
-                deps = self._deps.get(vr)
-                if deps is not None:
-                    node.set("dependencies", " ".join(str(index[d]) for d in deps))
-                    if deps:
-                        node.set("dependenciesKind", " ".join("dependent" for _ in deps))
-        return root
 
     # ---- to implement --------------------------------------------------------------------------
     def validate(self):

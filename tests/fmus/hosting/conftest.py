@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from swarm_fmu_fmus.build import HERE as FMUS, SCRIPTS, BASE, fmu_paths
+from swarm_fmu_fmus.build import HERE as FMUS, SCRIPTS, BASE, base_files, fmu_paths
 
 HERE = Path(__file__).resolve().parent
 DRIVE = HERE / "drive.py"
@@ -57,7 +57,7 @@ def variant_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("variant")
     src = root / "src"
     src.mkdir()
-    for f in list(SCRIPTS.values()) + [BASE.name]:
+    for f in list(SCRIPTS.values()) + [p.name for p in base_files(BASE)]:
         shutil.copy2(FMUS / f, src / f)
     with open(src / SCRIPTS["SatelliteDynamics"], "a") as f:
         f.write(VARIANT)

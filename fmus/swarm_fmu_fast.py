@@ -1,0 +1,75 @@
+"""The fast path of the swarm-fmu slaves: calls the native loader answers in C from the slave's
+own buffers.
+
+Once a slave is constructed (every variable declared), `_share` fixes the size of
+`self.r` (a memoryview pins it: it is never resized or moved) and builds `self._ctl`, a uint32
+array: magic, n, mode, stale bits, then per value reference a get flag and a set flag (layout in
+fmus/loader/swarm_fmu_loader.c). While pythonfmu instantiates (or resets) the slave, `register`
+hands both addresses to the loader in front of pythonfmu (binaries/linux64/<model>.so, already
+loaded, through ctypes); only the loader instantiating on this thread takes them. From then on
+the loader answers, in C and without entering Python:
+- fmi2GetReal in StepComplete when every value reference is a Real whose stale bits are clear;
+- fmi2SetReal in StepComplete when every value reference is an input (it stores the values and
+  raises the inputs' stale bits, as set_real does);
+- fmi2DoStep of a model with `pure_step` (the controller) in StepComplete, with no stale bit
+  raised and a finite step > 0 at a finite time (its doStep then does nothing);
+which is exactly what the base (swarm_fmu_slave.py) would answer (it logs nothing there). Everything else, a call in
+another state, n = 0, an unknown or non-Real value reference, a set on an output or a parameter,
+an output with a stale bit raised (the model computes it in `refresh`, then later gets are
+served in C), a refused call, goes through pythonfmu to the base, unchanged. Lazy outputs: an
+input declared with `raises=bits` raises those stale bits when set (here or in the loader); an
+output declared with `needs=bits` is computed by `refresh(vrs, bits)` before it is read; the
+model clears the bits when it computes. `_enter` keeps the loader's mode current (only
+StepComplete allows the fast path); get/set FMU state capture and restore the stale bits. A
+subclass that overrides get_real gets no fast gets, set_real or inputs_set no fast sets (unless
+it declares `eager_refresh`: its inputs_set computes at once what refresh would later, from the
+same values), do_step or step no fast doSteps. Without a loader (built without a C compiler, the
+build's own instantiation, a slave made in-process) nothing registers and every call goes
+through pythonfmu as before.
+
+This module holds the block's layout and the registration; SwarmSlave._share builds the block.
+"""
+import os
+from array import array
+
+FAST_MAGIC = 0x53574650              # ctl[0]; ctl[1] = n, ctl[2] = mode, ctl[3] = stale bits
+FAST_GET, FAST_SET, FAST_STEP = 1, 2, 4
+FAST_FLAG, FAST_BITS = 0x80000000, 0x7FFFFFFF
+MODE, STALE, HDR = 2, 3, 4
+REGISTER = "swarm_fmu_loader_register"
+_loaders = {}                        # dlopen handle -> ctypes library: loaders that took a registration
+
+
+def register(slave):
+    """Hand the slave's buffers to the loader instantiating it (SwarmSlave._share): True if it
+    took them. The loader is binaries/linux64/<model>.so next to resources/, already loaded by the
+    host (RTLD_NOLOAD: nothing is loaded here), or one that took a registration before (the unpack
+    folder may be gone); only the one in fmi2Instantiate/fmi2Reset on this thread accepts."""
+    if not slave.resources or array("I").itemsize != 4 or array("d").itemsize != 8:
+        return False
+    import ctypes
+    libs = []
+    path = os.path.join(slave.resources, os.pardir, "binaries", "linux64", f"{slave.modelName}.so")
+    try:
+        libs.append(ctypes.CDLL(os.path.normpath(path), mode=os.RTLD_NOLOAD | os.RTLD_LOCAL))
+    except OSError:
+        pass
+    libs += list(_loaders.values())
+    for lib in libs:
+        try:
+            fn = getattr(lib, REGISTER)
+        except AttributeError:       # pythonfmu's binary alone (built without the loader)
+            continue
+        fn.restype, fn.argtypes = ctypes.c_int, (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32)
+        if fn(slave.r.buffer_info()[0], slave._ctl.buffer_info()[0], len(slave.r)):
+            _loaders.setdefault(lib._handle, lib)
+            return True
+    return False
+
+
+def declared(cls, flag, *methods):
+    """cls has the class attribute `flag` true, from a class whose `methods` it still uses (a
+    subclass that overrides one of them does not inherit the promise)."""
+    owner = next((c for c in cls.__mro__ if flag in c.__dict__), None)
+    return bool(owner is not None and owner.__dict__[flag]
+                and all(getattr(cls, m) is getattr(owner, m) for m in methods))
