@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fields import Checker, Field, describe
-from .yaml_lines import BAD, PosDict
+from .positioned import BAD, PosDict
 
 DRAW_KEYS = ("uniform", "normal")
 _ARGS = {"uniform": ("low", "high"), "normal": ("mean", "std")}

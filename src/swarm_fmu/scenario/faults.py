@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from ..core.grid import first_step_at_or_after
 from .fields import Checker, Field, describe
 from .model import Vector3
-from .yaml_lines import BAD
+from .positioned import BAD
 
 FAULT_KEYS = ("dropouts", "packet_loss", "jitter", "silent", "actuators")
 DROPOUT_KEYS = ("from", "to", "start", "end")

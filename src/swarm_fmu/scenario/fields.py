@@ -2,7 +2,7 @@
 
 A :class:`Field` is a value with its position and dotted key path. Each reader
 returns the converted value, or None after recording a problem in the
-:class:`Checker` (values already marked :data:`~.yaml_lines.BAD` are skipped
+:class:`Checker` (values already marked :data:`~.positioned.BAD` are skipped
 silently, they were reported when parsed).
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any, Iterable
 
 from .errors import Problem, clip, show
 from .expressions import ExpressionError, compile_expression
-from .yaml_lines import BAD, Implicit, Pos, PosDict, PosList
+from .positioned import BAD, Implicit, Pos, PosDict, PosList
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 from .fields import Checker, Field, describe
-from .yaml_lines import BAD, Pos, PosDict, PosList
+from .positioned import BAD, Pos, PosDict, PosList
 
 ROLES_TOP = ("dynamics", "controller", "reference")
 ROLES_SAT = ("dynamics", "controller")

@@ -32,7 +32,7 @@ from .draws import parse_draw, random_mrp, stream
 from .errors import show
 from .fields import Checker, Field, describe, suggest
 from .merge import deep_merge
-from .yaml_lines import BAD, PosDict, PosList
+from .positioned import BAD, PosDict, PosList
 
 MAX_COUNT = 1000
 MAX_LINKS = 10_000       #: as network_check.MAX_LINKS

@@ -19,7 +19,8 @@ from .fields import Field
 from .merge import apply_override, deep_merge
 from .model import Scenario
 from .validate import build_scenario
-from .yaml_lines import BAD, MAX_BYTES, Pos, PosDict, parse_yaml, plain
+from .positioned import BAD, Pos, PosDict, plain
+from .yaml_lines import MAX_BYTES, parse_yaml
 
 MAX_EXTENDS = 16  #: longest chain of `extends`
 

@@ -6,7 +6,8 @@ later points at the file (or the ``--set`` argument) the value came from.
 from __future__ import annotations
 
 from .errors import Problem, show
-from .yaml_lines import BAD, Pos, PosDict, PosList, parse_yaml
+from .positioned import BAD, Pos, PosDict, PosList
+from .yaml_lines import parse_yaml
 
 OVERRIDE_FILE = "--set"
 

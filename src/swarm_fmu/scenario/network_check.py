@@ -18,7 +18,7 @@ from .expressions import ExpressionError, compile_definitions, compile_expressio
 from .fields import Checker, Field, describe, implicit_hint, lookup
 from .generate import random_pairs
 from .model import Link, Network, Simulation
-from .yaml_lines import BAD, Implicit
+from .positioned import BAD, Implicit
 
 NET_KEYS = ("definitions", "link_defaults", "links", "topology")
 EXPR_KEYS = ("delay", "k_i", "k_j", "k_s")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 from .draws import Draw, parse_draw, parse_factor
 from .fields import Checker, Field, describe, implicit_hint
-from .yaml_lines import BAD, Implicit, PosDict, PosList, plain
+from .positioned import BAD, Implicit, PosDict, PosList, plain
 
 SWEEP_KEYS = ("runs", "seed", "output", "redesign_d0", "only", "grid", "disperse")
 KINDS = ("set", "inertia", "disturbance", "attitude", "delay")

@@ -17,7 +17,7 @@ from .network_check import build_network
 from .faults import build_faults
 from .generate import generate_satellites
 from .sweep import build_sweep
-from .yaml_lines import BAD, PosDict
+from .positioned import BAD, PosDict
 
 SAT_KEYS = ("name", "J0", "dJ", "sigma0", "omega0", "disturbance", "disturbance_scale", "controller", "fmus")
 CTRL_KEYS = ("manifold", "a", "b", "alpha", "eps", "d0", "u_max", "boundary_layer")

@@ -28,8 +28,6 @@ them without reporting the same value twice.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import re
 
 import yaml
@@ -38,6 +36,11 @@ from yaml.events import (AliasEvent, CollectionEndEvent, MappingStartEvent, Scal
 from yaml.nodes import ScalarNode
 
 from .errors import Problem, show
+from .positioned import BAD, Implicit, Pos, PosDict, PosList, plain
+
+__all__ = ["parse_yaml", "SafeLineLoader", "MAX_BYTES", "MAX_NODES", "MAX_DEPTH", "MAX_EXPANDED_CHARS",
+           # what parse_yaml's values are made of (positioned.py), here too for its callers
+           "BAD", "Implicit", "Pos", "PosDict", "PosList", "plain"]
 
 MAX_BYTES = 1 << 20      #: largest accepted file, bytes
 MAX_NODES = 100_000      #: most nodes after alias expansion
@@ -46,59 +49,6 @@ MAX_EXPANDED_CHARS = 8 << 20  #: most characters in scalars after alias expansio
 
 _Y = "tag:yaml.org,2002:"
 _SCALAR_TAGS = {_Y + k for k in ("str", "int", "float", "bool", "null", "timestamp")}
-
-
-@dataclass(frozen=True)
-class Pos:
-    """A 1-based position in a file (``--set`` for command-line overrides)."""
-
-    file: str
-    line: int
-    column: int
-
-
-class PosDict(dict):
-    """A dict that knows where it is (``pos``) and where each key is (``key_pos``)."""
-
-    def __init__(self, pos: Pos, *args, key_pos: dict | None = None):
-        super().__init__(*args)
-        self.pos = pos
-        self.key_pos: dict[str, Pos] = dict(key_pos or {})
-
-
-class PosList(list):
-    """A list that knows where it is (``pos``) and where each item is (``item_pos``)."""
-
-    def __init__(self, pos: Pos, items=(), item_pos=()):
-        super().__init__(items)
-        self.pos = pos
-        self.item_pos: list[Pos] = list(item_pos)
-
-
-class _Bad:
-    """Marker for a value that was already reported as invalid."""
-
-    def __repr__(self):
-        return "<invalid>"
-
-
-BAD = _Bad()
-
-
-class Implicit(str):
-    """A plain YAML 1.1 scalar that PyYAML would read as a date, a timestamp, a base-60 or an
-    octal number: kept as its text (a string where a string is wanted), refused where a
-    number or an expression is expected (``t_end: 2001-12-14`` is not 1975 s)."""
-
-    kind: str = "a YAML 1.1 value"
-
-    def __new__(cls, text: str, kind: str):
-        self = super().__new__(cls, text)
-        self.kind = kind
-        return self
-
-    def __reduce__(self):
-        return (Implicit, (str(self), self.kind))
 
 
 class _TooBig(Exception):
@@ -127,17 +77,6 @@ else:  # pragma: no cover - PyYAML built without libyaml
 
 def _show_tag(tag: str) -> str:
     return "!!" + tag[len(_Y):] if tag.startswith(_Y) else tag
-
-
-def plain(value):
-    """A deep copy of ``value`` with plain dicts/lists (e.g. for ``yaml.safe_dump``)."""
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [plain(v) for v in value]
-    if isinstance(value, Implicit):
-        return str(value)
-    return None if value is BAD else value
 
 
 def _copy(value):
