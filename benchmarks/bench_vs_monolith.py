@@ -83,7 +83,8 @@ def logging_share(repeats, tmp, t_end=100.0):
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
     where a core is free); from opening the log to closing it. Medians of: the wall time, this
     process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
-    time inside the sink on the steps it logs and in the close, and the CPU time of the log's own process (0 in process).
+    time inside the sink on the steps it logs and in the close, and the CPU time of the log's
+    own process (0 in process).
     Returns the shares of the run with the log: wall, CPU of this process, sink, log process."""
     import resource
     from swarm_fmu.scenario.loader import load_scenario
