@@ -128,15 +128,18 @@ def logging_share(repeats, tmp, t_end=100.0):
             plant.close()
     med = {log: [statistics.median(r[j] for r in rows) for j in range(4)] for log, rows in got.items()}
     (w1, c1, sink, child), (w0, c0, _, _) = med[True], med[False]
+    pairs = [(a[0] - b[0]) / a[0] for a, b in zip(got[True], got[False])]   # each interleaved pair's share
     return {"wall": (w1, w0), "cpu": (c1, c0), "share_wall": (w1 - w0) / w1, "share_cpu": (c1 - c0) / c1,
-            "sink": sink / c1, "child": child / c1, "kind": kind}
+            "sink": sink / c1, "child": child / c1, "kind": kind, "pairs": (min(pairs), max(pairs))}
 
 
 def logging_row(lg) -> tuple[str, bool]:
     (w1, w0), (c1, c0) = lg["wall"], lg["cpu"]
     text = (f"{100 * lg['share_wall']:.1f} % by wall time ({w1:.2f} vs {w0:.2f} s without the MCAP sink), "
             f"{100 * lg['share_cpu']:.1f} % by this process's CPU time ({c1:.2f} vs {c0:.2f} s); in the sink and "
-            f"close {100 * lg['sink']:.1f} %; the log's own process {100 * lg['child']:.1f} % more, on the other core")
+            f"close {100 * lg['sink']:.1f} %; the log's own process {100 * lg['child']:.1f} % more, on the other core; "
+            f"by wall time, one interleaved pair at a time, from {100 * lg['pairs'][0]:.1f} % to {100 * lg['pairs'][1]:.1f} %"
+            " (the spread of this machine)")
     return text, lg["share_wall"] <= 0.05 and lg["share_cpu"] <= 0.05
 
 
