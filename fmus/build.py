@@ -8,7 +8,7 @@ package, `swarm_fmu_<ModelIdentifier>_<hash>` (hash of everything staged into it
         core/        a copy of swarm_fmu.core (plain Python), with the compiled hot
                      modules beside it where Cython and cc are at hand (compiled_core.py)
         swarm_fmu_slave.py, <script>.py            the shared base and the FMU script
-        swarm_fmu_fsm.py, _fast, _snapshot, _xml   the base's parts (stage.BASE_PARTS)
+        swarm_fmu_fsm.py, _vars, _fast, _snapshot, _xml   the base's parts (stage.BASE_PARTS)
     resources/swarm_fmu_<Model>_<hash>_slave.py   the entry module named in slavemodule.txt
     resources/swarm_fmu_python.txt                the libpython and home this was built with
     binaries/linux64/<Model>.so                   the native loader (fmus/loader/), compiled here

@@ -21,7 +21,8 @@ from . import compiled_core
 HERE = Path(__file__).resolve().parent
 BASE = HERE / "swarm_fmu_slave.py"
 #: the base's parts, modules beside it that it imports (relative imports: no renaming needed)
-BASE_PARTS = ("swarm_fmu_fsm.py", "swarm_fmu_fast.py", "swarm_fmu_snapshot.py", "swarm_fmu_xml.py")
+BASE_PARTS = ("swarm_fmu_fsm.py", "swarm_fmu_vars.py", "swarm_fmu_fast.py", "swarm_fmu_snapshot.py",
+              "swarm_fmu_xml.py")
 LOADER_SRC = HERE / "loader" / "swarm_fmu_loader.c"
 PYTHON_RECORD = "swarm_fmu_python.txt"  #: resources/ file: libpython=, home=, version= (read by the loader)
 THIRD_PARTY = {"numpy"}                 #: packages an FMU may take from the host (the network FMU)
