@@ -48,8 +48,10 @@ from math import sqrt
 import numpy as np
 
 from ..core.grid import SNAP
+from .checks import argument_problems, table_problems
 from .faults import Carry, LinkFaults, fold
 from .link_stats import LinkStats
+from .link_views import LinkViews
 
 #: backend "auto" uses plain Python floats up to this many links, numpy above
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
@@ -76,7 +78,7 @@ def _whole(arrays):
     return lambda start, stop: tuple(a[start:stop] for a in arrays)
 
 
-class Network:
+class Network(LinkViews):
     """Per-link delay lines and weights of a swarm, stepped by the master.
 
     Parameters
@@ -103,15 +105,7 @@ class Network:
     def __init__(self, n_sats, senders, receivers, h, delay, k_i, k_j, k_s, *, backend="auto",
                  faults: LinkFaults | None = None, block: int = BLOCK_STEPS):
         arrs = [np.asarray(a, dtype=float) for a in (delay, k_i, k_j, k_s)]
-        L = np.asarray(senders).size
-        problems = []
-        for name, a in zip(("delay", "k_i", "k_j", "k_s"), arrs):
-            if a.ndim != 2 or a.shape[1] != L or a.shape[0] < 1:
-                problems.append(f"{name} must have shape (n_steps + 1, {L}), got {a.shape}")
-            elif not np.all(np.isfinite(a)):
-                problems.append(f"{name} has non-finite values")
-        if not problems and len({a.shape for a in arrs}) != 1:
-            problems.append(f"delay, k_i, k_j, k_s differ in shape: {[a.shape for a in arrs]}")
+        problems = table_problems(arrs, np.asarray(senders).size)
         n_steps = arrs[0].shape[0] - 1 if arrs[0].ndim == 2 else 0
         self._setup(n_sats, senders, receivers, h, n_steps, _whole(arrs), backend, faults, block,
                     problems, checked=True, delays=lambda a, b: arrs[0][a:b])
@@ -135,27 +129,7 @@ class Network:
         snd = np.asarray(senders, dtype=np.int64).reshape(-1)
         rcv = np.asarray(receivers, dtype=np.int64).reshape(-1)
         L, n = snd.size, int(n_sats)
-        head = []
-        if n < 1:
-            head.append(f"n_sats must be >= 1, got {n_sats}")
-        if not h > 0:
-            head.append(f"h must be > 0 s, got {h}")
-        if rcv.size != L:
-            head.append(f"senders has {L} links, receivers {rcv.size}")
-        elif L:
-            if min(snd.min(), rcv.min()) < 0 or max(snd.max(), rcv.max()) >= n:
-                head.append(f"satellite indices must be in 0..{n - 1}")
-            if np.any(snd == rcv):
-                head.append("self-links j->j are not allowed (the sum is over j != i)")
-            if len(set(zip(snd.tolist(), rcv.tolist()))) != L:
-                head.append("duplicate links")
-        problems = head + problems
-        if not (isinstance(n_steps, (int, np.integer)) and n_steps >= 0):
-            problems.append(f"n_steps must be an integer >= 0, got {n_steps!r}")
-        if not (isinstance(block, (int, np.integer)) and block >= 1):
-            problems.append(f"block must be an integer >= 1, got {block!r}")
-        if backend not in ("auto", "python", "numpy"):
-            problems.append(f"backend must be 'auto', 'python' or 'numpy', got {backend!r}")
+        problems = argument_problems(n_sats, snd, rcv, h, n_steps, block, backend, problems)
         if faults is not None and not problems:
             problems += faults.problems(L, n)
         if problems:
@@ -351,13 +325,6 @@ class Network:
             self._histf[3 * at:3 * (at + n)] = np.fromiter(chain.from_iterable(s), float, 3 * n)
         self._next = k + 1
 
-    def _row(self, k: int, what: str) -> int:
-        r = k - self._start
-        if not 0 <= r < self._end - self._start:
-            raise ValueError(f"{what}({k}): only grid steps {self._start}..{self._end - 1} (the block "
-                             f"in force) are at hand")
-        return r
-
     def coordination_rows(self, k: int) -> list[list[float]]:
         """Fast path: per receiver i a list of Python floats [K_i, S_i1, S_i2, S_i3, Phi_i].
 
@@ -427,61 +394,3 @@ class Network:
         """
         a = np.array(self.coordination_rows(k), dtype=float).reshape(self.n_sats, 5)
         return a[:, 0].copy(), a[:, 1:4].copy(), a[:, 4].copy()
-
-    # --------------------------------------------------------------- logging
-    def _link_rows(self, k: int, caller: str) -> tuple:
-        """The six link columns at t_k, views of the block's tables (_prepare makes them):
-        delay_s, weight, active, clamped, lost, held."""
-        r = self._row(k, caller)
-        f, b = self._log_f[r], self._log_b[r]
-        return f[0], f[1], b[0], b[1], b[2], b[3]
-
-    def link_state(self, k: int):
-        """For logging at t_k (k in the block in force): (delay_s (L,) in force (jitter added,
-        then clamped), weight (L,) = k_j as written, active (L,) bool = k_j != 0 and this
-        step's sample arrived, clamped (L,) bool), in the given link order."""
-        return tuple(a.copy() for a in self._link_rows(k, "link_state")[:4])
-
-    def link_faults(self, k: int):
-        """For logging at t_k (k in the block in force): (lost (L,) bool: this step's sample
-        did not arrive (drop-out, packet loss, silent sender); held (L,) bool: the receiver
-        uses the last value it received on the link instead)."""
-        return tuple(a.copy() for a in self._link_rows(k, "link_faults")[4:])
-
-    def link_columns(self, k: int) -> tuple:
-        """link_state(k) and link_faults(k) as six lists of Python values (delay_s, weight
-        floats; active, clamped, lost, held bools), read once from the tables: what the log
-        takes, in two numpy calls (a float and a bool table per step)."""
-        r = self._row(k, "link_columns")
-        (d, w), (a, c, lost, held) = self._log_f[r].tolist(), self._log_b[r].tolist()
-        return d, w, a, c, lost, held
-
-    def link_bytes(self, k: int) -> tuple[bytes, bytes]:
-        """link_columns(k) as the tables' native bytes, for a log in another process: (delay_s
-        then weight, 2L doubles; active, clamped, lost, held, 4L bytes of 0 or 1)."""
-        r = self._row(k, "link_bytes")
-        return self._log_f[r].tobytes(), self._log_b[r].tobytes()
-
-    @staticmethod
-    def link_byte_columns(f: bytes, b: bytes) -> tuple:
-        """link_bytes' two strings cut into the six columns' bytes, in link_columns' order (the
-        log's McapSink sends these)."""
-        n = len(b) // 4
-        return f[:8 * n], f[8 * n:], b[:n], b[n:2 * n], b[2 * n:3 * n], b[3 * n:]
-
-    @property
-    def clamp_count(self) -> np.ndarray:
-        """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0.
-
-        About the whole grid: blocks the run has not reached yet are evaluated for it."""
-        self._stats_all()
-        return self._stats.clamp_eff.copy()
-
-    @property
-    def warnings(self) -> list[str]:
-        """Messages about clamping, dT/dt >= 1 (Theorem 1; np.gradient of the clamped
-        delay on the grid) and k_s on off links; satellites numbered from 1. About the
-        delays and weights as given: jitter and other faults are not judged. About the
-        whole grid: blocks the run has not reached yet are evaluated for it."""
-        self._stats_all()
-        return self._stats.warnings()
