@@ -244,12 +244,12 @@ def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_pat
         lost = [k % 7 == 0, False, k % 3 == 0]
         cols = ([0.1 * k, 0.2, 0.0], [1.0, 0.5, 0.0], [True, False, k % 2 == 0], [False, True, False], lost,
                 [False, k % 5 == 0, False])
-        sent = LinkColumns(*cols)
-        if k % 3 == 2:
-            sent = LinkColumns(*(np.array(c, dtype=float if i < 2 else bool).tobytes() for i, c in enumerate(cols)))
         if k % 2:
             cols = tuple(np.array(c) for c in cols)
-        frames.append((k * 10_000_000, v, LinkColumns(*cols), sent if k % 3 == 2 else LinkColumns(*cols)))
+        lc = LinkColumns(*cols)
+        sent = (LinkColumns(*(np.array(c, dtype=float if i < 2 else bool).tobytes() for i, c in enumerate(cols)))
+                if k % 3 == 2 else lc)       # the sink's form: the columns' native bytes
+        frames.append((k * 10_000_000, v, lc, sent))
     kw = dict(components=comps)
     with McapRecorder(tmp_path / "a.mcap", sats, links, **kw) as rec:
         for t, v, lc, _ in frames:
