@@ -29,6 +29,8 @@ carry the pure-Python core alone. Staging (each FMU's package, its imports, its 
 is stage.py.
 """
 import argparse
+import contextlib
+import fcntl
 import hashlib
 import os
 import shutil
@@ -48,6 +50,7 @@ SCRIPTS = {"SatelliteDynamics": "swarm_fmu_dynamics.py",
            "AttitudeController": "swarm_fmu_controller.py",
            "ReactionWheels": "swarm_fmu_wheels.py"}
 HASH_FILE = "BUILD-HASH"
+LOCK_FILE = ".build-lock"          #: held while a process builds into the folder (build_lock)
 CACHE_ENV = "SWARM_FMU_CACHE"      #: overrides the cache folder (default ~/.cache/swarm-fmu)
 LIBPYTHON_ENV = "SWARM_FMU_LIBPYTHON"   #: the loader's override of the libpython it loads
 INNER_SUFFIX = "_pythonfmu.so"          #: pythonfmu's binary, next to the loader
@@ -170,25 +173,45 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def build_all(outdir=None, src_dir=None) -> dict[str, Path]:
+@contextlib.contextmanager
+def build_lock(outdir: Path):
+    """Held while one process checks or builds the FMUs in outdir (an flock on outdir/.build-lock):
+    a second swarm-run or build started meanwhile waits for it, then finds the build current,
+    instead of replacing files under the first or taking its half-written folder for a foreign one."""
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(outdir / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise BuildError(f"cannot build the FMUs into {outdir}: {e.strerror or e}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)            # releases the lock
+
+
+def build_all(outdir=None, src_dir=None, if_stale=False) -> dict[str, Path]:
     """Build every FMU into outdir (in this process) and record the build in BUILD-HASH: the
     source hash, then one `<sha256> <file>` line per FMU written. Raises ForeignFmuDir if outdir
     holds FMUs it did not build. Nothing in outdir changes unless every FMU builds. src_dir: a
-    folder with the scripts and the base to build instead of fmus/ (a variant, e.g. for tests)."""
+    folder with the scripts and the base to build instead of fmus/ (a variant, e.g. for tests).
+    if_stale: build only if outdir does not hold this build already (checked under the lock)."""
     src = Path(src_dir) if src_dir is not None else HERE
     outdir = Path(outdir) if outdir is not None else default_dir()
-    outdir.mkdir(parents=True, exist_ok=True)
-    check_fmu_dir(outdir)
-    with tempfile.TemporaryDirectory(prefix=".swarm_fmu_build_", dir=outdir) as tmp:
-        loader = compile_loader(Path(tmp) / "loader.so")
-        built = {name: build_fmu(name, src / script, Path(tmp) / f"{name}.fmu", loader=loader, base=src / BASE.name)
-                 for name, script in SCRIPTS.items()}
-        lines = [source_hash(src)] + [f"{_digest(p)} {p.name}" for p in built.values()]
-        (outdir / HASH_FILE).unlink(missing_ok=True)
-        for name, p in built.items():
-            p.replace(outdir / p.name)
-        (Path(tmp) / HASH_FILE).write_text("\n".join(lines) + "\n")
-        (Path(tmp) / HASH_FILE).replace(outdir / HASH_FILE)
+    with build_lock(outdir):
+        if if_stale and src_dir is None and is_current(outdir):
+            return fmu_paths(outdir)
+        check_fmu_dir(outdir)
+        with tempfile.TemporaryDirectory(prefix=".swarm_fmu_build_", dir=outdir) as tmp:
+            loader = compile_loader(Path(tmp) / "loader.so")
+            built = {name: build_fmu(name, src / script, Path(tmp) / f"{name}.fmu", loader=loader, base=src / BASE.name)
+                     for name, script in SCRIPTS.items()}
+            lines = [source_hash(src)] + [f"{_digest(p)} {p.name}" for p in built.values()]
+            (outdir / HASH_FILE).unlink(missing_ok=True)
+            for name, p in built.items():
+                p.replace(outdir / p.name)
+            (Path(tmp) / HASH_FILE).write_text("\n".join(lines) + "\n")
+            (Path(tmp) / HASH_FILE).replace(outdir / HASH_FILE)
     return fmu_paths(outdir)
 
 
@@ -245,8 +268,9 @@ def ensure_built(outdir=None) -> dict[str, Path]:
         if cached:
             cache_prune.touch(outdir, HASH_FILE)
     else:
-        check_fmu_dir(outdir)
-        p = subprocess.run([sys.executable, "-m", "swarm_fmu_fmus.build", "-o", str(outdir)],
+        with build_lock(outdir):        # not while another process is halfway through its build
+            check_fmu_dir(outdir)
+        p = subprocess.run([sys.executable, "-m", "swarm_fmu_fmus.build", "-o", str(outdir), "--if-stale"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         if p.stderr:
             sys.stderr.write(p.stderr)
@@ -261,9 +285,10 @@ def ensure_built(outdir=None) -> dict[str, Path]:
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m swarm_fmu_fmus.build")
     ap.add_argument("-o", "--out", default=None, help="output folder (default: the build cache)")
+    ap.add_argument("--if-stale", action="store_true", help="only if the folder does not hold this build")
     args = ap.parse_args(argv)
     try:
-        paths = build_all(args.out)
+        paths = build_all(args.out, if_stale=args.if_stale)
     except (ForeignFmuDir, BuildError) as e:
         print(f"swarm-fmu build: {e}", file=sys.stderr)
         return 2
