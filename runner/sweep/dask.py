@@ -98,8 +98,11 @@ def start(address=None, workers=2):
             # the workers' own log records stay silent below CRITICAL: a heartbeat that fails while
             # the cluster shuts down after Ctrl-C printed an ERROR with a traceback (seen once in
             # the suite, under load); what goes wrong in a run is its row, a worker lost a line
+            # no dashboard; the scheduler's HTTP routes (health) on a free port, not on 8787, which
+            # another cluster (a notebook's) may hold: then dask warned into the progress bar
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+                                   dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                   silence_logs=logging.CRITICAL)
         except Exception as exc:
             raise Unreachable(f"cannot start a LocalCluster of {workers} worker(s): {exc}") from None
         finally:

@@ -87,3 +87,36 @@ def test_local_workers_run_without_the_profiler(tmp_path):
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[(False, '5s')]"
+
+
+def test_a_dashboard_port_held_elsewhere_prints_nothing(tmp_path):
+    """Port 8787 taken (a notebook's own Dask cluster, say): the LocalCluster's scheduler serves
+    its HTTP routes on a free port and says nothing; dask warned "Port 8787 is already in use"
+    into the progress bar before."""
+    import socket
+    holder = socket.socket()
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        holder.bind(("", 8787))
+        holder.listen()
+    except OSError:
+        pass                    # held already by something else: the same condition
+    script = tmp_path / "start.py"
+    script.write_text(
+        "import warnings\n"
+        "warnings.simplefilter('always')\n"
+        "from swarm_fmu_runner.sweep.dask import start, stop\n"
+        "if __name__ == '__main__':\n"
+        "    client, cluster, _ = start(None, 1)\n"
+        "    try:\n"
+        "        print(cluster.scheduler.http_server.port, client.submit(sum, [1, 2]).result())\n"
+        "    finally:\n"
+        "        stop(client, cluster)\n")
+    try:
+        out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    finally:
+        holder.close()
+    assert out.returncode == 0, out.stderr
+    port, total = out.stdout.split()
+    assert total == "3" and port != "8787"
+    assert "already in use" not in out.stderr, out.stderr
