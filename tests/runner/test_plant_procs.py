@@ -58,11 +58,12 @@ def _shm():
 
 @pytest.fixture
 def clean():
-    """Asserts that the test leaves no child process and no new /dev/shm entry behind."""
+    """Asserts that the test leaves no child process and no new /dev/shm entry behind (within
+    10 s: /dev/shm is the machine's, where a test running beside this one may hold a block)."""
     before_kids, before_shm = set(_children()), set(_shm())
     yield
     deadline = time.monotonic() + 10
-    while set(_children()) - before_kids and time.monotonic() < deadline:
+    while (set(_children()) - before_kids or set(_shm()) - before_shm) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert set(_children()) - before_kids == set()
     assert set(_shm()) - before_shm == set()
