@@ -174,19 +174,38 @@ def all_jobs(folder) -> list[Job]:
     return jobs + band_jobs(folder, jobs)
 
 
+#: the network's tables on a grid, digested, by what they are computed from (_network_digest)
+_TABLES: dict = {}
+
+
+def _network_digest(network, sim) -> bytes:
+    """sha256 of the network's tables on the simulation grid, computed once per definition and
+    grid: most jobs change the controller, the limit or an initial state, not the network (209
+    jobs, 37 distinct networks on their grids). It is still a digest of the tables, so two
+    definitions that give the same tables (a --set against a file) give the same digest."""
+    import hashlib
+    import numpy as np
+    key = (tuple((x.sender, x.receiver, x.delay.source, x.k_i.source, x.k_j.source, x.k_s.source)
+                 for x in network.links), tuple(sorted(network.definitions.items())), sim.n_steps, sim.h)
+    if key not in _TABLES:
+        h = hashlib.sha256()
+        ev = network.evaluate(sim.times())
+        for k in sorted(ev):
+            h.update(k.encode() + np.ascontiguousarray(ev[k]).tobytes())
+        _TABLES[key] = h.digest()
+    return _TABLES[key]
+
+
 def signature(job: Job) -> str:
     """What determines a run's measures: the validated scenario without its name, description,
     output and log decimation, the network evaluated on the time grid, and the engine."""
     import hashlib
-    import numpy as np
     from swarm_fmu.scenario.loader import load_scenario
     sc = load_scenario(job.path, job.overrides)
     sim = sc.simulation
     h = hashlib.sha256(repr((sc.satellites, sc.reference, sim.t_end, sim.h, sim.substeps, sim.seed,
                              getattr(sc, "faults", None), job.engine)).encode())
-    ev = sc.network.evaluate(sim.times())
-    for k in sorted(ev):
-        h.update(k.encode() + np.ascontiguousarray(ev[k]).tobytes())
+    h.update(_network_digest(sc.network, sim))
     return h.hexdigest()
 
 
