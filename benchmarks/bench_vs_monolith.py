@@ -163,7 +163,9 @@ def processes(repeats, tmp, n=256, t_end=1.0):
     for _ in range(repeats):
         for p in got:
             got[p].append(bench_processes.one(n, p, t_end, tmp)["loop"])
-    return {p: statistics.median(v) for p, v in got.items()}
+    # the speed-up of each round alone (its P = 1 and P = 2 runs back to back): how far this
+    # machine's speed drifts between rounds, which the medians above hide
+    return {**{p: statistics.median(v) for p, v in got.items()}, "rounds": [a / b for a, b in zip(got[1], got[2])]}
 
 
 def row(what, now, target, ok):
@@ -221,7 +223,8 @@ def main(argv=None):
         "<= 70x (linear is 64x)", r256 <= 70)
     row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", "<= 17x", r64 <= 17)
     row("ring N = 256, FMU engine, `--processes 2` vs 1 (wall per simulated second)",
-        f"{pp[2]:.2f} vs {pp[1]:.2f} s = {pp[1] / pp[2]:.2f}x faster", ">= 1.6x", pp[1] / pp[2] >= 1.6)
+        f"{pp[2]:.2f} vs {pp[1]:.2f} s = {pp[1] / pp[2]:.2f}x faster (round by round: "
+        f"{', '.join(f'{x:.2f}x' for x in pp['rounds'])})", ">= 1.6x", pp[1] / pp[2] >= 1.6)
     (t0, m0), (t1, m1) = mem.items()
     row(f"peak memory, paper.yaml direct, t_end {t0:g} -> {t1:g} s (log_every 1000)",
         f"{m0:.0f} MB -> {m1:.0f} MB (10^7 steps: `bench_memory.py --1e7`)", "flat, <= 150 MB", max(m0, m1) <= 150)
