@@ -86,8 +86,9 @@ def test_an_installed_swarm_fmu_or_pythonfmu_in_the_host_changes_nothing(drive, 
     for name in ("swarm_fmu", "pythonfmu", "swarm_fmu_fmus"):
         (poison / name).mkdir(parents=True)
         (poison / name / "__init__.py").write_text(f"raise ImportError('the host\\'s {name} was imported')\n")
-    for name in ("swarm_fmu_slave", "swarm_fmu_fsm", "swarm_fmu_vars", "swarm_fmu_fast", "swarm_fmu_snapshot", "swarm_fmu_xml",
-                 "swarm_fmu_dynamics", "swarm_fmu_controller", "swarm_fmu_reference"):
+    from swarm_fmu_fmus.build import BASE, base_files
+    # the shared base and its parts (stage.BASE_PARTS, the one list of them), then the models' scripts
+    for name in [f.stem for f in base_files(BASE)] + ["swarm_fmu_dynamics", "swarm_fmu_controller", "swarm_fmu_reference"]:
         (poison / f"{name}.py").write_text(f"raise ImportError('the host\\'s {name} was imported')\n")
     env = hosting.python_env(tmp_path)
     env["PYTHONPATH"] = str(poison)
