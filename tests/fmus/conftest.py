@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 from fmpy import extract
 
@@ -10,3 +12,12 @@ def fmu_dirs(fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("fmus_extracted")
     paths = fmu_paths(fmu_dir)
     return paths, {name: extract(str(p), str(out / name)) for name, p in paths.items()}
+
+
+@pytest.fixture(scope="session")
+def loader_dirs(fmu_dirs):
+    """The extracted FMU folders, for the tests of the native loader (skipped without it)."""
+    folders = fmu_dirs[1]
+    if not all(any((Path(d) / "binaries" / "linux64").glob("*_pythonfmu.so")) for d in folders.values()):
+        pytest.skip("built without the native loader (no C compiler): no fast path")
+    return folders

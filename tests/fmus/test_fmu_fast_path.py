@@ -6,11 +6,9 @@ Each test drives the built FMUs with raw ctypes calls in a subprocess (a crash f
 not pytest) and reads the loader's counters (swarm_fmu_loader_stats): which calls were served in
 C, which went to Python. The values are checked against the slave classes run in this process.
 """
+import importlib.util
 import json
 import math
-import struct
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -20,106 +18,10 @@ from swarm_fmu_fmus.swarm_fmu_wheels import ReactionWheels
 
 OK, ERROR = 0, 3
 
-PRELUDE = r'''
-import ctypes, json, math, sys, time
-from ctypes import POINTER, c_double, c_int, c_size_t, c_uint, c_ulonglong, c_void_p
-from fmpy import read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-    fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2StepFinishedTYPE, calloc, free
-
-DIRS = json.loads(sys.argv[1])
-LOG = []
-def _on_log(env, instance, status, category, message):
-    LOG.append([status, message.decode("utf-8", "replace")])
-CB = fmi2CallbackFunctions()
-CB.logger = fmi2CallbackLoggerTYPE(_on_log)
-CB.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-CB.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-CB.stepFinished = fmi2StepFinishedTYPE()
-KINDS = ("get_fast", "set_fast", "step_fast", "get_fwd", "set_fwd", "step_fwd")
-
-def fn(lib, name, *argtypes):
-    f = getattr(lib, name)
-    f.argtypes, f.restype = argtypes, c_int
-    return f
-
-class Inst:
-    def __init__(self, model, name):
-        d = DIRS[model]
-        md = read_model_description(d)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate(callbacks=CB, loggingOn=True)
-        self.c, lib = self.fmu.component, self.fmu.dll
-        self.lib = lib
-        self._get = fn(lib, "fmi2GetReal", c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
-        self._set = fn(lib, "fmi2SetReal", c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
-        self._step = fn(lib, "fmi2DoStep", c_void_p, c_double, c_double, c_int)
-        self._stats = fn(lib, "swarm_fmu_loader_stats", c_void_p, POINTER(c_ulonglong))
-
-    def refs(self, names):
-        return [self.vr[n] if isinstance(n, str) else n for n in names]
-
-    def arrays(self, names, values=None):
-        vrs = self.refs(names)
-        return (c_uint * len(vrs))(*vrs), (c_double * len(vrs))(*(values or [0.0] * len(vrs))), len(vrs)
-
-    def get(self, names):
-        vr, v, n = self.arrays(names)
-        return self._get(self.c, vr, n, v), list(v)
-
-    def set(self, names, values):
-        vr, v, n = self.arrays(names, values)
-        return self._set(self.c, vr, n, v)
-
-    def step(self, t, h):
-        return self._step(self.c, t, h, 1)
-
-    def stats(self):
-        counts = (c_ulonglong * 6)()
-        registered = self._stats(self.c, counts)
-        return {"registered": registered, **dict(zip(KINDS, counts))}
-
-    def start(self, params=None):
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        if params:
-            assert self.set(list(params), list(params.values())) == 0
-        self.fmu.exitInitializationMode()
-        return self
-
-    def free(self):
-        self.fmu.freeInstance()
-
-V3 = lambda name: [f"{name}[{k}]" for k in (1, 2, 3)]
-STATE = V3("sigma_BN") + V3("omega_BN_B") + V3("sigma_RN") + V3("omega_RN_R") + V3("omega_dot_RN_R")
-COORD = ["coord_K"] + V3("coord_S") + ["coord_Phi"]
-out = {}
-'''
-
-
-def run(dirs, code, timeout=120):
-    """Run PRELUDE + code in a fresh process; its `out`."""
-    script = PRELUDE + code + '\nprint("RESULT " + json.dumps(out), flush=True)\n'
-    proc = subprocess.run([sys.executable, "-c", script, json.dumps({k: str(v) for k, v in dirs.items()})],
-                          capture_output=True, text=True, timeout=timeout)
-    line = next((x for x in proc.stdout.splitlines() if x.startswith("RESULT ")), None)
-    assert line, f"the host process died ({proc.returncode}):\n{proc.stderr[-3000:]}"
-    assert proc.returncode == 0, f"the host process died at exit ({proc.returncode}): {proc.stderr[-1000:]}"
-    return json.loads(line[len("RESULT "):])
-
-
-def bits(values):
-    return [struct.pack("<d", x) for x in values]
-
-
-@pytest.fixture(scope="module")
-def dirs(fmu_dirs):
-    folders = fmu_dirs[1]
-    if not all(any((Path(d) / "binaries" / "linux64").glob("*_pythonfmu.so")) for d in folders.values()):
-        pytest.skip("built without the native loader (no C compiler): no fast path")
-    return folders
+HOST = importlib.util.spec_from_file_location("loader_host", Path(__file__).with_name("loader_host.py"))
+host = importlib.util.module_from_spec(HOST)
+HOST.loader.exec_module(host)
+run, bits = host.run, host.bits
 
 
 V3 = lambda name: [f"{name}[{k}]" for k in (1, 2, 3)]
@@ -141,10 +43,10 @@ def controller(state, coord=None):
     return c.get_real(list(range(c.vr_s, c.vr_s + 3))), c.get_real(list(range(c.vr_u, c.vr_u + 3)))
 
 
-def test_the_fast_path_is_taken_and_far_below_the_pythonfmu_path(dirs):
+def test_the_fast_path_is_taken_and_far_below_the_pythonfmu_path(loader_dirs):
     """Per call, a fast getReal/setReal of 6 Reals costs well under the same call through pythonfmu
     (the same FMU, in a state where the loader forwards it), measured here as a ratio."""
-    m = run(dirs, r'''
+    m = run(loader_dirs, r'''
 ref = Inst("AttitudeReference", "ref")
 names = V3("sigma_RN") + V3("omega_RN_R")
 vr, v, n = ref.arrays(names)
@@ -185,10 +87,10 @@ out["log"] = LOG
         assert fast < 0.5 * slow, f"{kind}: fast path {fast * 1e6:.2f} µs vs pythonfmu {slow * 1e6:.2f} µs"
 
 
-def test_the_engine_pattern_enters_python_only_to_compute(dirs):
+def test_the_engine_pattern_enters_python_only_to_compute(loader_dirs):
     """One satellite-step as the FMU engine does it: the state set (C), s read (Python: stage 1),
     the coordination set (C), the torque read (Python: stage 2), doStep (C), the dynamics (C)."""
-    m = run(dirs, r'''
+    m = run(loader_dirs, r'''
 ctl, dyn = Inst("AttitudeController", "ctl").start(), Inst("SatelliteDynamics", "dyn").start()
 for k in range(10):
     st, x = dyn.get(V3("sigma_BN") + V3("omega_BN_B"))
@@ -209,8 +111,8 @@ out = {"ctl": ctl.stats(), "dyn": dyn.stats(), "log": LOG}
                         "get_fwd": 0, "set_fwd": 0, "step_fwd": 10}
 
 
-def test_values_set_through_the_fast_path_are_what_the_slave_sees(dirs):
-    m = run(dirs, r'''
+def test_values_set_through_the_fast_path_are_what_the_slave_sees(loader_dirs):
+    m = run(loader_dirs, r'''
 ctl = Inst("AttitudeController", "ctl").start()
 out["status"] = [ctl.set(STATE, %r), ctl.set(COORD, %r)]
 out["s"], out["u"] = ctl.get(V3("s"))[1], ctl.get(V3("torque_B"))[1]
@@ -229,8 +131,8 @@ out["stats"], out["log"] = ctl.stats(), LOG
     assert bits(m["seen"]) == bits(expected)
 
 
-def test_a_get_after_a_set_of_a_feedthrough_input_is_recomputed(dirs):
-    m = run(dirs, r'''
+def test_a_get_after_a_set_of_a_feedthrough_input_is_recomputed(loader_dirs):
+    m = run(loader_dirs, r'''
 ctl = Inst("AttitudeController", "ctl").start()
 res = []
 for state in (%r, %r):
@@ -273,8 +175,8 @@ out["log"] = LOG
         assert st["registered"] == 2 and st["set_fast"] >= 2 and st["get_fwd"] >= 2
 
 
-def test_a_set_on_an_output_or_a_parameter_in_step_complete_is_still_refused(dirs):
-    m = run(dirs, r'''
+def test_a_set_on_an_output_or_a_parameter_in_step_complete_is_still_refused(loader_dirs):
+    m = run(loader_dirs, r'''
 res = []
 for names, values in (([ "torque_B[2]"], [5.0]), (["a"], [0.7]), (["coord_K", "s[1]"], [9.0, 1.0])):
     ctl = Inst("AttitudeController", "ctl").start()
@@ -295,8 +197,8 @@ out["res"] = res
         assert r["stats"]["set_fast"] == 0 and r["stats"]["set_fwd"] == 1 and r["stats"]["get_fwd"] == 1
 
 
-def test_fmu_state_save_restore_and_reset_keep_the_fast_path_right(dirs):
-    m = run(dirs, r'''
+def test_fmu_state_save_restore_and_reset_keep_the_fast_path_right(loader_dirs):
+    m = run(loader_dirs, r'''
 ctl = Inst("AttitudeController", "ctl").start()
 ctl.set(STATE, %r)
 ctl.set(COORD, %r)
@@ -343,8 +245,8 @@ out["log"] = LOG
     assert x1 == x2 and x1[3:] == [0.2, 0.0, 0.0] and st["registered"] == 2
 
 
-def test_instances_and_fmus_in_one_process_do_not_share_buffers(dirs):
-    m = run(dirs, r'''
+def test_instances_and_fmus_in_one_process_do_not_share_buffers(loader_dirs):
+    m = run(loader_dirs, r'''
 c1, c2 = Inst("AttitudeController", "c1").start(), Inst("AttitudeController", "c2").start()
 d1 = Inst("SatelliteDynamics", "d1").start()
 r1 = Inst("AttitudeReference", "r1").start({"sigma0[1]": 0.25})
@@ -369,8 +271,8 @@ out["log"] = LOG
     assert all(st["registered"] == 2 and st["get_fast"] >= 1 for st in m["stats"])
 
 
-def test_a_state_of_another_fmu_is_refused_not_fatal(dirs):
-    m = run(dirs, r'''
+def test_a_state_of_another_fmu_is_refused_not_fatal(loader_dirs):
+    m = run(loader_dirs, r'''
 ref, ctl = Inst("AttitudeReference", "ref").start(), Inst("AttitudeController", "ctl").start()
 blob = ref.fmu.serializeFMUstate(ref.fmu.getFMUstate())
 n0 = len(LOG)
@@ -385,8 +287,8 @@ out["log"], out["stats"] = LOG[n0:], ctl.stats()
     assert m["stats"]["registered"] == 2
 
 
-def test_null_arrays_bad_value_references_and_stray_registrations_never_crash(dirs):
-    m = run(dirs, r'''
+def test_null_arrays_bad_value_references_and_stray_registrations_never_crash(loader_dirs):
+    m = run(loader_dirs, r'''
 dyn = Inst("SatelliteDynamics", "dyn").start()
 res = []
 def call(f, vr, n, v):
