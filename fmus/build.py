@@ -41,7 +41,7 @@ import zipfile
 from pathlib import Path
 
 from . import cache_prune, compiled_core
-from .stage import (BASE, LOADER_SRC, BuildError, _libpython, _model_description, base_files,  # noqa: F401
+from .stage import (BASE, LOADER_SOURCES, LOADER_SRC, BuildError, _libpython, _model_description, base_files,  # noqa: F401
                     _pythonfmu_dir, pythonfmu_runtime, stage_fmu)
 
 HERE = Path(__file__).resolve().parent
@@ -83,7 +83,7 @@ def source_hash(src_dir=None) -> str:
     import swarm_fmu
     h = hashlib.sha256(f"{pythonfmu.__version__} {swarm_fmu.__version__} {sys.version_info[:2]} "
                        f"{_libpython() or ''} {compiled_core.key()}".encode())
-    files = ([src / s for s in SCRIPTS.values()] + base_files(src / BASE.name) + [LOADER_SRC, Path(__file__), HERE / "stage.py"]
+    files = ([src / s for s in SCRIPTS.values()] + base_files(src / BASE.name) + [*LOADER_SOURCES, Path(__file__), HERE / "stage.py"]
              + compiled_core.core_sources() + pythonfmu_runtime() + _pythonfmu_binaries())
     for f in files:
         h.update(f.name.encode())
@@ -110,8 +110,9 @@ def _pythonfmu_binaries() -> list[Path]:
 
 
 def compile_loader(out) -> Path | None:
-    """Compile fmus/loader/swarm_fmu_loader.c into the shared library `out` with the system C
-    compiler ($CC, else cc). None, with a one-line notice on stderr, if that is not possible."""
+    """Compile fmus/loader/ (the loader and the native steps) into the shared library `out` with
+    the system C compiler ($CC, else cc), without fused multiply-add (-ffp-contract=off: the native
+    steps give the Python step's floats). None, with a one-line notice on stderr, if that is not possible."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     headers = _fmi_headers()
     why = None
@@ -122,9 +123,10 @@ def compile_loader(out) -> Path | None:
     elif headers is None:
         why = "no FMI 2.0 headers (fmpy's c-code folder)"
     if why is None:
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-Wall", "-Wno-format-truncation", f"-I{headers}",
+        cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wno-format-truncation", f"-I{headers}",
                f"-DSWARM_PY_MAJOR={sys.version_info[0]}", f"-DSWARM_PY_MINOR={sys.version_info[1]}",
-               "-Wl,-z,nodelete", "-o", str(out), str(LOADER_SRC), "-ldl", "-lpthread"]
+               "-Wl,-z,nodelete", "-o", str(out), *(str(f) for f in LOADER_SOURCES if f.suffix == ".c"),
+               "-ldl", "-lm", "-lpthread"]
         try:
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
             why = None if p.returncode == 0 else f"{cc} failed: {p.stderr.strip().splitlines()[-1:]}"

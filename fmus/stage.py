@@ -24,6 +24,8 @@ BASE = HERE / "swarm_fmu_slave.py"
 BASE_PARTS = ("swarm_fmu_fsm.py", "swarm_fmu_vars.py", "swarm_fmu_fast.py", "swarm_fmu_snapshot.py",
               "swarm_fmu_xml.py")
 LOADER_SRC = HERE / "loader" / "swarm_fmu_loader.c"
+#: everything the loader is compiled from: LOADER_SRC and the native steps (C files first)
+LOADER_SOURCES = (LOADER_SRC, HERE / "loader" / "swarm_fmu_native.c", HERE / "loader" / "swarm_fmu_native.h")
 PYTHON_RECORD = "swarm_fmu_python.txt"  #: resources/ file: libpython=, home=, version= (read by the loader)
 THIRD_PARTY = {"numpy"}                 #: packages an FMU may take from the host (the network FMU)
 FMU_OPTIONS = {"canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"}
@@ -149,7 +151,7 @@ def _build_id(model, script, modules, base=BASE) -> str:
     """Hash of what goes into one FMU: its name, code, pythonfmu, the loader, the Python version."""
     import pythonfmu
     h = hashlib.sha256(f"{model} {pythonfmu.__version__} {sys.version_info[:2]} {compiled_core.key()}".encode())
-    files = [Path(script), *base_files(base), LOADER_SRC, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + compiled_core.core_sources()
+    files = [Path(script), *base_files(base), *LOADER_SOURCES, Path(__file__), HERE / "build.py"] + pythonfmu_runtime() + compiled_core.core_sources()
     for m in modules:
         m = Path(m)
         files += sorted(p for p in m.rglob("*.py") if "__pycache__" not in p.parts) if m.is_dir() else [m]

@@ -9,12 +9,17 @@ t >= `actuator_fail_time` (default 1e300: never), else the input torque_B plus `
 from the torque_B just set (direct feedthrough) and the FMU's time (the end of the last step):
 at once for a set through pythonfmu, at the next get for one the native loader stored (stale bit
 APPLIED; in StepComplete the same value, as nothing else it depends on changes before a doStep).
+
+In StepComplete the native loader runs `step` in C (fmus/loader/swarm_fmu_native.c, the same
+operations in the same order): the state is sigma_BN and omega_BN_B in self.r, and in self.x the
+inverse inertia, the next step's time, the shadow switches and the substeps.
 """
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave, STALE
+    from swarm_fmu_slave import SwarmSlave, STALE, fast
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE, fast
 
+from array import array
 
 from pythonfmu.enums import Fmi2Status
 
@@ -31,9 +36,13 @@ class SatelliteDynamics(SwarmSlave):
     description = "Rigid-body attitude dynamics with MRP kinematics (swarm-fmu)"
     state_attrs = ("sigma", "omega", "shadow_switches", "t_next", "biased")
     eager_refresh = True               # inputs_set computes at once what refresh computes later
+    native_step = fast.NATIVE_DYNAMICS
+    sigma, omega = fast.Reals("vr_sigma"), fast.Reals("vr_omega")
+    t_next, shadow_switches = fast.Native(fast.DYN_X_T_NEXT), fast.Native(fast.DYN_X_SWITCHES, int)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.x.extend([0.0] * fast.NATIVE_SIZES[self.native_step][1])
         self.vr_J = self.param("J", EYE, "true inertia J (row-major J[1]..J[9] = J11 J12 J13 J21 ..)", "kg.m2")
         self.vr_sigma0 = self.param("sigma0", (0.0,) * 3, "initial MRP sigma_BN", "1")
         self.vr_omega0 = self.param("omega0", (0.0,) * 3, "initial body rate omega_BN_B", "rad/s")
@@ -43,7 +52,7 @@ class SatelliteDynamics(SwarmSlave):
                                "N.m", raises=APPLIED)
         self.vr_sigma = self.output("sigma_BN", (0.0,) * 3, "MRP of body B w.r.t. inertial N (short set)", "1")
         self.vr_omega = self.output("omega_BN_B", (0.0,) * 3, "body rate w.r.t. N in body frame", "rad/s")
-        self.int_output("shadow_switches", "number of switches to the MRP shadow set so far")
+        self.int_output("shadow_switches", "number of switches to the MRP shadow set so far")   # in self.x
         # added last, so the value references above stay what they were
         self.vr_fail = self.param("actuator_fail_time", (1e300,),
                                   "from the first step starting at or after this time the actuators are stuck"
@@ -68,8 +77,18 @@ class SatelliteDynamics(SwarmSlave):
     def experiment(self, start_time, stop_time, tolerance):
         self.t_next = start_time
 
-    def initialize(self):
+    def native_offsets(self):
+        return (self.vr_J, self.vr_u, self.vr_fail, self.vr_stuck, self.vr_bias, self.vr_dist, self.vr_sigma,
+                self.vr_omega, self.vr_applied)
+
+    def _make_body(self):
+        """The body from J, and what the native step reads of it and of substeps in self.x."""
         self.body = rigid_body.Body.from_inertia(self._J())
+        self.x[fast.DYN_X_JINV:fast.DYN_X_JINV + 9] = array("d", [v for row in self.body.Jinv for v in row])
+        self.x[fast.DYN_X_SUBSTEPS] = self.substeps
+
+    def initialize(self):
+        self._make_body()
         self.sigma = short(self.vec(self.vr_sigma0))
         self.omega = self.vec(self.vr_omega0)
         self.shadow_switches = 0
@@ -117,4 +136,4 @@ class SatelliteDynamics(SwarmSlave):
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
         if self.invalid is None and self.body is None:
-            self.body = rigid_body.Body.from_inertia(self._J())
+            self._make_body()

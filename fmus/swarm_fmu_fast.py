@@ -23,7 +23,15 @@ model clears the bits when it computes. `_enter` keeps the loader's mode current
 StepComplete allows the fast path); get/set FMU state capture and restore the stale bits. A
 subclass that overrides get_real gets no fast gets, set_real or inputs_set no fast sets (unless
 it declares `eager_refresh`: its inputs_set computes at once what refresh would later, from the
-same values), do_step or step no fast doSteps. Without a loader (built without a C compiler, the
+same values), do_step or step no fast doSteps.
+
+The native step: a model that declares `native_step` (a kind of fmus/loader/swarm_fmu_native.h)
+and lists in `native_offsets()` the value references of the vectors its step uses has its whole
+doStep run in C (fmus/loader/swarm_fmu_native.c) in StepComplete, on self.r and on `self.x`: the
+doubles of its own state that are not Real variables (a fixed-size array.array("d"), kept by the
+model; its attributes there are `Native` views, its vectors in self.r `Reals` views, so that the
+Python step, get/set FMU state and every other call see what the native step wrote). A subclass
+that overrides step or do_step gets no native step. Without a loader (built without a C compiler, the
 build's own instantiation, a slave made in-process) nothing registers and every call goes
 through pythonfmu as before.
 
@@ -33,7 +41,12 @@ import os
 from array import array
 
 FAST_MAGIC = 0x53574650              # ctl[0]; ctl[1] = n, ctl[2] = mode, ctl[3] = stale bits
-FAST_GET, FAST_SET, FAST_STEP = 1, 2, 4
+FAST_GET, FAST_SET, FAST_STEP, FAST_NATIVE = 1, 2, 4, 8
+#: the native steps (fmus/loader/swarm_fmu_native.h): kind -> (value references it takes, size of x)
+NATIVE_DYNAMICS, NATIVE_REFERENCE = 1, 2
+NATIVE_SIZES = {NATIVE_DYNAMICS: (9, 12), NATIVE_REFERENCE: (6, 1)}
+DYN_X_JINV, DYN_X_T_NEXT, DYN_X_SWITCHES, DYN_X_SUBSTEPS = 0, 9, 10, 11     # the dynamics' x
+REF_X_SUBSTEPS = 0                                                           # the reference's x
 FAST_FLAG, FAST_BITS = 0x80000000, 0x7FFFFFFF
 MODE, STALE, HDR = 2, 3, 4
 REGISTER = "swarm_fmu_loader_register"
@@ -60,8 +73,10 @@ def register(slave):
             fn = getattr(lib, REGISTER)
         except AttributeError:       # pythonfmu's binary alone (built without the loader)
             continue
-        fn.restype, fn.argtypes = ctypes.c_int, (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32)
-        if fn(slave.r.buffer_info()[0], slave._ctl.buffer_info()[0], len(slave.r)):
+        u32 = ctypes.c_uint32
+        fn.restype, fn.argtypes = ctypes.c_int, (ctypes.c_void_p, ctypes.c_void_p, u32, u32, ctypes.c_void_p, u32)
+        x = slave.x.buffer_info()[0] if len(slave.x) else None
+        if fn(slave.r.buffer_info()[0], slave._ctl.buffer_info()[0], len(slave.r), len(slave._ctl), x, len(slave.x)):
             _loaders.setdefault(lib._handle, lib)
             return True
     return False
@@ -73,3 +88,33 @@ def declared(cls, flag, *methods):
     owner = next((c for c in cls.__mro__ if flag in c.__dict__), None)
     return bool(owner is not None and owner.__dict__[flag]
                 and all(getattr(cls, m) is getattr(owner, m) for m in methods))
+
+
+class Reals:
+    """A model's attribute kept in self.r: the `n` Reals from the value reference in attribute
+    `vr_attr` (a tuple; assigning one writes them)."""
+
+    def __init__(self, vr_attr, n=3):
+        self.vr_attr, self.n = vr_attr, n
+
+    def __get__(self, obj, cls=None):
+        if obj is None:
+            return self
+        vr = getattr(obj, self.vr_attr)
+        return tuple(obj.r[vr:vr + self.n])
+
+    def __set__(self, obj, values):
+        obj.put(getattr(obj, self.vr_attr), values)
+
+
+class Native:
+    """A model's number kept in self.x[index] (the native step's own state), of type `kind`."""
+
+    def __init__(self, index, kind=float):
+        self.index, self.kind = index, kind
+
+    def __get__(self, obj, cls=None):
+        return self if obj is None else self.kind(obj.x[self.index])
+
+    def __set__(self, obj, value):
+        obj.x[self.index] = value

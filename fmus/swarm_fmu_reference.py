@@ -1,8 +1,12 @@
-"""AttitudeReference: the desired attitude, omega_d,k(t) = A_k cos(t/P_k + phi_k), sigma_RN integrated."""
+"""AttitudeReference: the desired attitude, omega_d,k(t) = A_k cos(t/P_k + phi_k), sigma_RN integrated.
+
+In StepComplete the native loader runs `step` in C (fmus/loader/swarm_fmu_native.c, the same
+operations in the same order): the state is sigma_RN in self.r, the substeps in self.x.
+"""
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_slave import SwarmSlave, fast
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, fast
 
 from swarm_fmu.core import reference
 from swarm_fmu.core.mrp import short
@@ -13,9 +17,12 @@ MAX_SUBSTEPS = 10000
 class AttitudeReference(SwarmSlave):
     description = "Reference attitude motion omega_d(t) = A cos(t/P + phi), MRP sigma_RN (swarm-fmu)"
     state_attrs = ("sigma",)
+    native_step = fast.NATIVE_REFERENCE
+    sigma = fast.Reals("vr_sigma")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.x.extend([0.0] * fast.NATIVE_SIZES[self.native_step][1])
         self.vr_amp = self.param("amplitude", (0.0,) * 3, "amplitude A_k of omega_d,k", "rad/s")
         self.vr_period = self.param("period", (1.0,) * 3, "period parameter P_k of omega_d,k (argument t/P_k)", "s")
         self.vr_phase = self.param("phase", (0.0,) * 3, "phase phi_k of omega_d,k", "rad")
@@ -32,7 +39,11 @@ class AttitudeReference(SwarmSlave):
     def validate(self):                # finiteness and the bounds of substeps: the base
         return [f"period[{k + 1}]: must be non-zero" for k, p in enumerate(self.vec(self.vr_period)) if p == 0.0]
 
+    def native_offsets(self):
+        return self.vr_amp, self.vr_period, self.vr_phase, self.vr_sigma, self.vr_omega, self.vr_omega_dot
+
     def _motion(self):
+        self.x[fast.REF_X_SUBSTEPS] = self.substeps
         return reference.ReferenceMotion(self.vec(self.vr_amp), self.vec(self.vr_period), self.vec(self.vr_phase))
 
     def initialize(self):

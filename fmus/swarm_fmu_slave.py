@@ -41,7 +41,9 @@ from array import array
 from pythonfmu import Fmi2Slave, Real, Integer, Boolean, String
 from pythonfmu.enums import Fmi2Status
 
-from .swarm_fmu_fast import FAST_FLAG, FAST_GET, FAST_MAGIC, FAST_SET, FAST_STEP, MODE, STALE, declared, register
+from . import swarm_fmu_fast as fast   # the models take their native-step names from here
+from .swarm_fmu_fast import (FAST_FLAG, FAST_GET, FAST_MAGIC, FAST_NATIVE, FAST_SET, FAST_STEP, MODE, NATIVE_SIZES, STALE,
+                             declared, register)
 from .swarm_fmu_fsm import (ERROR, GET_STATES, INITIALIZATION_MODE, INSTANTIATED, OUTPUT, PARAM,  # noqa: F401
                             SET_STATES, STEP_COMPLETE, STEP_FAILED, TERMINATED, WHERE)
 from .swarm_fmu_snapshot import FmuStateMixin
@@ -74,11 +76,13 @@ class SwarmSlave(VariablesMixin, FmuStateMixin, ModelXmlMixin, Fmi2Slave, metacl
     license = "MIT"
     pure_step = False                # doStep does nothing when no stale bit is raised (FAST_STEP)
     eager_refresh = False            # inputs_set only computes at once what refresh would later
+    native_step = 0                  # a kind of native step (swarm_fmu_fast.NATIVE_SIZES; 0: none)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.r = array("d")          # Real values by value reference (nan for other types), fixed size once shared
         self._ctl = array("I", (FAST_MAGIC, 0, 0, 0))     # the loader's block, completed by _share
+        self.x = array("d")          # a native step's own state (its model sizes it), fixed size once shared
         self._raises = {}            # input vr -> stale bits a set raises
         self._needs = {}             # vr -> stale bits a get needs clear
         self._raise = self._need = None      # by vr: stale bits a set raises, a get needs (lists, from _share)
@@ -142,10 +146,12 @@ class SwarmSlave(VariablesMixin, FmuStateMixin, ModelXmlMixin, Fmi2Slave, metacl
                 flags[n + vr] = FAST_FLAG | self._raises.get(vr, 0)
         self._raise = [self._raises.get(vr, 0) for vr in range(n)]
         self._need = [self._needs.get(vr, 0) for vr in range(n)]
-        self._ctl = array("I", [FAST_MAGIC, n, 0, self._ctl[STALE]] + flags)
-        self._pin = (memoryview(self.r), memoryview(self._ctl))  # neither can be resized now
+        native = (cls.do_step is SwarmSlave.do_step and declared(cls, "native_step", "step")
+                  and NATIVE_SIZES.get(cls.native_step) == (len(offs := self.native_offsets()), len(self.x)))
+        self._ctl = array("I", [FAST_MAGIC, n, 0, self._ctl[STALE]] + flags + ([cls.native_step, *offs] if native else []))
+        self._pin = (memoryview(self.r), memoryview(self._ctl), memoryview(self.x))  # none can be resized now
         pure = cls.do_step is SwarmSlave.do_step and declared(cls, "pure_step", "step", "refresh")
-        self._fast_mode = FAST_GET | FAST_SET | (FAST_STEP if pure else 0)
+        self._fast_mode = FAST_GET | FAST_SET | (FAST_STEP if pure else 0) | (FAST_NATIVE if native else 0)
         self._enter(self.state)
         # pythonfmu calls these by name on the instance: the guarded versions (never raise)
         self._get_fmu_state, self._set_fmu_state = self._guarded_get_state, self._guarded_set_state
@@ -383,3 +389,7 @@ class SwarmSlave(VariablesMixin, FmuStateMixin, ModelXmlMixin, Fmi2Slave, metacl
 
     def step(self, t, h):
         raise NotImplementedError
+
+    def native_offsets(self):
+        """With `native_step`: the value references its native step takes, in its order."""
+        return ()

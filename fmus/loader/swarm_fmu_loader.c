@@ -59,6 +59,17 @@
  * instance that owns it) and after any call returning fmi2Fatal. Without a registration (no loader
  * at the slave's path, a build without it, ctypes missing) everything goes through pythonfmu.
  * swarm_fmu_loader_stats(component, counts) reports how many calls took which path (tests).
+ *
+ * The native step (fmi2DoStep of SatelliteDynamics and AttitudeReference). A model that declares
+ * a native step appends to ctl, after the per-vr flags, its kind (swarm_fmu_native.h) and the value
+ * references of the vectors its step reads and writes, and registers a second buffer x of doubles:
+ * the state its step keeps that is not a Real variable (the dynamics: J^-1, the time of the next
+ * step, the shadow switches so far, the substeps). In StepComplete its mode has FAST_NATIVE, and a
+ * doStep with h > 0 finite and t finite runs swarm_fmu_native.c's transcription of the Python step
+ * on r and x, here, without entering Python. Where the Python step would log (the motion became
+ * non-finite) the native step writes nothing and the call goes to pythonfmu, which steps from the
+ * same state and logs why. A block that is not well formed (an unknown kind, a value reference
+ * beyond n, the wrong size of x) is refused: the slave then gets no fast path at all.
  * A get/set whose value or value-reference array is NULL while n > 0 is refused here with fmi2Error
  * and one message (pythonfmu's binary would dereference it).
  *
@@ -71,8 +82,8 @@
  * returns fmi2Fatal without reaching pythonfmu, and fmi2FreeInstance frees only this record.
  *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
- *   cc -shared -fPIC -O2 -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11 -Wl,-z,nodelete
- *      -o <model>.so swarm_fmu_loader.c -ldl -lpthread
+ *   cc -shared -fPIC -O2 -ffp-contract=off -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11
+ *      -Wl,-z,nodelete -o <model>.so swarm_fmu_loader.c swarm_fmu_native.c -ldl -lm -lpthread
  * (nodelete: a host's dlclose never unloads it; pythonfmu's binary, which it loaded, stays too.)
  */
 #define _GNU_SOURCE
@@ -88,6 +99,7 @@
 #include <wchar.h>
 
 #include "fmi2Functions.h"
+#include "swarm_fmu_native.h"
 
 #ifndef SWARM_PY_MAJOR
 #define SWARM_PY_MAJOR 3
@@ -374,6 +386,7 @@ static void resources_dir(fmi2String uri, char *out, size_t n)
 #define FAST_GET 1u                       /* ctl[2] bits */
 #define FAST_SET 2u
 #define FAST_STEP 4u
+#define FAST_NATIVE 8u
 #define FAST_FLAG 0x80000000u             /* per-vr: may be served here */
 #define FAST_BITS 0x7fffffffu             /* per-vr: stale bits */
 #define FAST_HDR 4
@@ -394,6 +407,9 @@ typedef struct {
     double *fast_r;                       /* the slave's Reals by value reference (NULL: no fast path) */
     uint32_t *fast_ctl;                   /* its header and per-vr flags (see the top of this file) */
     uint32_t fast_n;                      /* value references 0 .. fast_n - 1 */
+    native_step_fn native;                /* the model's native step (NULL: none) */
+    const uint32_t *native_off;           /* its value references (in ctl, after the flags) */
+    double *native_x;                     /* its own state */
     int dead;                             /* a call returned fmi2Fatal: pythonfmu released the Python instance */
     unsigned long long count[STAT_N];     /* calls served here / forwarded, by kind */
 } Inst;
@@ -406,14 +422,52 @@ static void fast_off(Inst *r)
     r->fast_r = NULL;
     r->fast_ctl = NULL;
     r->fast_n = 0;
+    r->native = NULL;
+    r->native_off = NULL;
+    r->native_x = NULL;
+}
+
+/* the native steps by kind: the function, the number of value references it takes (ctl) with the
+ * width of each vector, and the size of its own state x */
+static const struct {
+    native_step_fn fn;
+    uint32_t noff;
+    uint8_t width[DYN_OFFS > REF_OFFS ? DYN_OFFS : REF_OFFS];
+    uint32_t nx;
+} natives[NATIVE_KINDS] = {
+    [NATIVE_DYNAMICS] = {swarm_fmu_native_dynamics, DYN_OFFS, {9, 3, 1, 3, 3, 3, 3, 3, 3}, DYN_XS},
+    [NATIVE_REFERENCE] = {swarm_fmu_native_reference, REF_OFFS, {3, 3, 3, 3, 3, 3}, REF_XS},
+};
+
+/* The native block of ctl (ctl[FAST_HDR + 2n] on, len words): 1 if absent or well formed (and
+ * then taken), 0 if not. */
+static int native_take(Inst *r, const uint32_t *ctl, uint32_t n, uint32_t len, double *x, uint32_t nx)
+{
+    if (len == 0)
+        return 1;
+    uint32_t kind = ctl[0];
+    if (kind <= NATIVE_NONE || kind >= NATIVE_KINDS || len != 1 + natives[kind].noff || !x || nx != natives[kind].nx)
+        return 0;
+    for (uint32_t k = 0; k < natives[kind].noff; k++)
+        if (ctl[1 + k] >= n || natives[kind].width[k] > n - ctl[1 + k])
+            return 0;
+    r->native = natives[kind].fn;
+    r->native_off = ctl + 1;
+    r->native_x = x;
+    return 1;
 }
 
 /* Called by the Python slave's constructor (ctypes) while pythonfmu instantiates it: 1 if this
- * loader is instantiating or resetting an instance on this thread and the block is well formed. */
-int swarm_fmu_loader_register(double *reals, uint32_t *ctl, uint32_t n)
+ * loader is instantiating or resetting an instance on this thread and the block (ctl_len words,
+ * with a native block after the flags or not) is well formed; x (nx doubles): a native step's state. */
+int swarm_fmu_loader_register(double *reals, uint32_t *ctl, uint32_t n, uint32_t ctl_len, double *x, uint32_t nx)
 {
     Inst *r = registering;
-    if (!r || !reals || !ctl || n == 0 || n > FAST_MAX_N || ctl[0] != FAST_MAGIC || ctl[1] != n)
+    if (!r || !reals || !ctl || n == 0 || n > FAST_MAX_N || ctl[0] != FAST_MAGIC || ctl[1] != n
+        || ctl_len < FAST_HDR + 2 * n || ctl_len - (FAST_HDR + 2 * n) > 64)
+        return 0;
+    fast_off(r);
+    if (!native_take(r, ctl + FAST_HDR + 2 * n, n, ctl_len - (FAST_HDR + 2 * n), x, nx))
         return 0;
     r->fast_r = reals;
     r->fast_ctl = ctl;
@@ -772,11 +826,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     Inst *r = inst(c);
     if (!r || !inner.DoStep)
         return fmi2Error;
-    const uint32_t *ctl = r->fast_ctl;
+    uint32_t *ctl = r->fast_ctl;
     /* x - x == 0 exactly when x is finite, as the slave tests it */
-    if (ctl && (ctl[2] & FAST_STEP) && !(ctl[3] & FAST_BITS) && h > 0.0 && h - h == 0.0 && t - t == 0.0) {
-        r->count[STAT_STEP_FAST]++;
-        return fmi2OK;
+    if (ctl && (ctl[2] & (FAST_STEP | FAST_NATIVE)) && h > 0.0 && h - h == 0.0 && t - t == 0.0) {
+        if ((ctl[2] & FAST_STEP) && !(ctl[3] & FAST_BITS)) {
+            r->count[STAT_STEP_FAST]++;
+            return fmi2OK;
+        }
+        if ((ctl[2] & FAST_NATIVE) && r->native && r->native(r->fast_r, r->native_x, r->native_off, &ctl[3], t, h)) {
+            r->count[STAT_STEP_FAST]++;
+            return fmi2OK;
+        }
     }
     r->count[STAT_STEP_FWD]++;
     if (r->dead)

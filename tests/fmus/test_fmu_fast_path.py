@@ -89,7 +89,8 @@ out["log"] = LOG
 
 def test_the_engine_pattern_enters_python_only_to_compute(loader_dirs):
     """One satellite-step as the FMU engine does it: the state set (C), s read (Python: stage 1),
-    the coordination set (C), the torque read (Python: stage 2), doStep (C), the dynamics (C)."""
+    the coordination set (C), the torque read (Python: stage 2), doStep (C), the dynamics' torque
+    set (C) and doStep (C: its native step)."""
     m = run(loader_dirs, r'''
 ctl, dyn = Inst("AttitudeController", "ctl").start(), Inst("SatelliteDynamics", "dyn").start()
 for k in range(10):
@@ -107,8 +108,8 @@ out = {"ctl": ctl.stats(), "dyn": dyn.stats(), "log": LOG}
     assert m["log"] == []
     assert m["ctl"] == {"registered": 2, "get_fast": 10, "set_fast": 20, "step_fast": 10,
                         "get_fwd": 20, "set_fwd": 0, "step_fwd": 0}
-    assert m["dyn"] == {"registered": 2, "get_fast": 10, "set_fast": 10, "step_fast": 0,
-                        "get_fwd": 0, "set_fwd": 0, "step_fwd": 10}
+    assert m["dyn"] == {"registered": 2, "get_fast": 10, "set_fast": 10, "step_fast": 10,
+                        "get_fwd": 0, "set_fwd": 0, "step_fwd": 0}
 
 
 def test_values_set_through_the_fast_path_are_what_the_slave_sees(loader_dirs):
