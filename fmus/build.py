@@ -111,8 +111,9 @@ def _pythonfmu_binaries() -> list[Path]:
 
 def compile_loader(out) -> Path | None:
     """Compile fmus/loader/ (the loader and the native steps) into the shared library `out` with
-    the system C compiler ($CC, else cc), without fused multiply-add (-ffp-contract=off: the native
-    steps give the Python step's floats). None, with a one-line notice on stderr, if that is not possible."""
+    the system C compiler ($CC, else cc), without fused multiply-add and with pow() left to libm
+    (-ffp-contract=off, -fno-builtin-pow: GCC makes pow(x, 2.0) x*x, which differs from Python's
+    x ** 2 in the last bit about once in 1,200 values): the native steps give the Python step's floats. None, with a one-line notice on stderr, if that is not possible."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     headers = _fmi_headers()
     why = None
@@ -123,7 +124,7 @@ def compile_loader(out) -> Path | None:
     elif headers is None:
         why = "no FMI 2.0 headers (fmpy's c-code folder)"
     if why is None:
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wno-format-truncation", f"-I{headers}",
+        cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-builtin-pow", "-Wall", "-Wno-format-truncation", f"-I{headers}",
                f"-DSWARM_PY_MAJOR={sys.version_info[0]}", f"-DSWARM_PY_MINOR={sys.version_info[1]}",
                "-Wl,-z,nodelete", "-o", str(out), *(str(f) for f in LOADER_SOURCES if f.suffix == ".c"),
                "-ldl", "-lm", "-lpthread"]

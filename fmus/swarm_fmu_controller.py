@@ -11,11 +11,16 @@ only after a step):
 Stale bits (fmus/swarm_fmu_slave.py): a set of the own state or the reference raises TRACKING and
 TORQUE, a set of coord_* raises TORQUE; stage 1 clears TRACKING, stage 2 TORQUE. With both clear
 doStep does nothing (pure_step: the native loader answers it).
+
+In StepComplete the native loader computes the stale stages in C (fmus/loader/swarm_fmu_native.c,
+the same operations in the same order) when a get needs them: stage 1's outputs are in self.r,
+what stage 2 takes from it (Q, -R0) in self.x beside the manifold's coefficients, and stage 2 in
+Python reads them from there too.
 """
 try:                                   # inside the .fmu: a top-level module in resources/
-    from swarm_fmu_slave import SwarmSlave, STALE
+    from swarm_fmu_slave import SwarmSlave, STALE, fast
 except ImportError:                    # in the source tree: the swarm_fmu_fmus package
-    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE
+    from swarm_fmu_fmus.swarm_fmu_slave import SwarmSlave, STALE, fast
 from array import array
 
 from swarm_fmu.core import control
@@ -32,9 +37,11 @@ NAN = float("nan")
 class AttitudeController(SwarmSlave):
     description = "Fast terminal sliding-mode attitude coordination controller (swarm-fmu)"
     pure_step = True                   # doStep only computes stale outputs
+    native_step = fast.NATIVE_CONTROLLER
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.x.extend([0.0] * fast.NATIVE_SIZES[self.native_step][1])
         self.vr_J0 = self.param("J0", EYE, "nominal inertia J0 (row-major J0[1]..J0[9])", "kg.m2")
         self.vr_a = self.param("a", (0.6,), "linear manifold gain a", "1/s")
         self.vr_b = self.param("b", (0.8,), "terminal manifold gain b", "1/s")
@@ -75,7 +82,6 @@ class AttitudeController(SwarmSlave):
                                     needs=TRACKING)
         assert self.vr_theta == self.vr_s + 9 and self.vr_u == self.vr_ucmd + 3     # _evaluate's slices
         self.params = None
-        self.tracking = None          # stage 1 (own state + reference), current unless TRACKING is raised
 
     # the law's parameters -----------------------------------------------------------------
     def _J0(self):
@@ -107,6 +113,10 @@ class AttitudeController(SwarmSlave):
                      f"{self.manifold!r} disagree: set one of them")
         return p
 
+    def native_offsets(self):
+        return (self.vr_in, self.vr_coord, self.vr_J0, self.vr_alpha, self.vr_eps, self.vr_d0, self.vr_umax, self.vr_bl,
+                self.vr_s, self.vr_ucmd)
+
     def _kind(self):
         """The manifold in use: manifold_kind if non-zero, else the String manifold."""
         return KINDS[self.manifold_kind - 1] if self.manifold_kind else self.manifold
@@ -116,7 +126,7 @@ class AttitudeController(SwarmSlave):
         m = Manifold(self._kind(), r[self.vr_a], r[self.vr_b], r[self.vr_alpha], r[self.vr_eps])
         self.params = control.ControlParams(self._J0(), m, r[self.vr_d0],
                                             r[self.vr_umax] if self.limit_torque else None, r[self.vr_bl])
-        self.tracking = None
+        self.x[fast.CTL_X_LIN:fast.CTL_X_LIMIT + 1] = array("d", (m.lin, m.term, 1.0 if self.limit_torque else 0.0))
         self._ctl[STALE] = BOTH
         self._evaluate(BOTH)
 
@@ -133,20 +143,22 @@ class AttitudeController(SwarmSlave):
 
     def _evaluate(self, bits):
         """Compute the stages `bits` asks for that are stale (stage 2 needs stage 1 current)."""
-        ctl, r = self._ctl, self.r
+        ctl, r, x = self._ctl, self.r, self.x
         stale = ctl[STALE]
-        tr = self.tracking
-        if stale & TRACKING or tr is None:
+        j, q = self.vr_s, fast.CTL_X_Q
+        if stale & TRACKING:
             i = self.vr_in
-            x = r[i:i + 15].tolist()
-            tr = self.tracking = control.tracking(self.params, tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]),
-                                                  tuple(x[9:12]), tuple(x[12:15]))
+            v = r[i:i + 15].tolist()
+            tr = control.tracking(self.params, tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]),
+                                  tuple(v[12:15]))
             s, se, we = tr.s, tr.sigma_e, tr.omega_e
-            j = self.vr_s
             r[j:j + 10] = array("d", (s[0], s[1], s[2], se[0], se[1], se[2], we[0], we[1], we[2], tr.theta_deg))
+            x[q:q + 6] = array("d", (*tr.q, *tr.feedforward))          # CTL_X_Q, then CTL_X_FF
             stale &= ~TRACKING
             ctl[STALE] = stale
         if bits & TORQUE and stale & TORQUE:
+            tr = control.Tracking(self.vec(j + 3), self.vec(j + 6), self.vec(j), tuple(x[q + 3:q + 6]),
+                                  tuple(x[q:q + 3]), r[j + 9])         # stage 1, from C or from above
             c = self.vr_coord
             u_cmd, u = control.torque(self.params, tr, r[c], (r[c + 1], r[c + 2], r[c + 3]), r[c + 4])
             r[self.vr_ucmd:self.vr_ucmd + 6] = array("d", (u_cmd[0], u_cmd[1], u_cmd[2], u[0], u[1], u[2]))

@@ -27,11 +27,12 @@ same values), do_step or step no fast doSteps.
 
 The native step: a model that declares `native_step` (a kind of fmus/loader/swarm_fmu_native.h)
 and lists in `native_offsets()` the value references of the vectors its step uses has its whole
-doStep run in C (fmus/loader/swarm_fmu_native.c) in StepComplete, on self.r and on `self.x`: the
+doStep (or, for the controller, its refresh of stale outputs) run in C
+(fmus/loader/swarm_fmu_native.c) in StepComplete, on self.r and on `self.x`: the
 doubles of its own state that are not Real variables (a fixed-size array.array("d"), kept by the
 model; its attributes there are `Native` views, its vectors in self.r `Reals` views, so that the
 Python step, get/set FMU state and every other call see what the native step wrote). A subclass
-that overrides step or do_step gets no native step. Without a loader (built without a C compiler, the
+that overrides do_step or one of NATIVE_METHODS gets no native step. Without a loader (built without a C compiler, the
 build's own instantiation, a slave made in-process) nothing registers and every call goes
 through pythonfmu as before.
 
@@ -43,10 +44,12 @@ from array import array
 FAST_MAGIC = 0x53574650              # ctl[0]; ctl[1] = n, ctl[2] = mode, ctl[3] = stale bits
 FAST_GET, FAST_SET, FAST_STEP, FAST_NATIVE = 1, 2, 4, 8
 #: the native steps (fmus/loader/swarm_fmu_native.h): kind -> (value references it takes, size of x)
-NATIVE_DYNAMICS, NATIVE_REFERENCE = 1, 2
-NATIVE_SIZES = {NATIVE_DYNAMICS: (9, 12), NATIVE_REFERENCE: (6, 1)}
+NATIVE_DYNAMICS, NATIVE_REFERENCE, NATIVE_CONTROLLER = 1, 2, 3
+NATIVE_SIZES = {NATIVE_DYNAMICS: (9, 12), NATIVE_REFERENCE: (6, 1), NATIVE_CONTROLLER: (10, 9)}
+NATIVE_METHODS = ("step", "refresh", "_evaluate")     # a subclass overriding one gets no native step
 DYN_X_JINV, DYN_X_T_NEXT, DYN_X_SWITCHES, DYN_X_SUBSTEPS = 0, 9, 10, 11     # the dynamics' x
 REF_X_SUBSTEPS = 0                                                           # the reference's x
+CTL_X_LIN, CTL_X_TERM, CTL_X_LIMIT, CTL_X_Q, CTL_X_FF = 0, 1, 2, 3, 6        # the controller's x
 FAST_FLAG, FAST_BITS = 0x80000000, 0x7FFFFFFF
 MODE, STALE, HDR = 2, 3, 4
 REGISTER = "swarm_fmu_loader_register"
@@ -87,7 +90,7 @@ def declared(cls, flag, *methods):
     subclass that overrides one of them does not inherit the promise)."""
     owner = next((c for c in cls.__mro__ if flag in c.__dict__), None)
     return bool(owner is not None and owner.__dict__[flag]
-                and all(getattr(cls, m) is getattr(owner, m) for m in methods))
+                and all(getattr(cls, m, None) is getattr(owner, m, None) for m in methods))
 
 
 class Reals:

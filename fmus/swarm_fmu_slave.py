@@ -146,7 +146,7 @@ class SwarmSlave(VariablesMixin, FmuStateMixin, ModelXmlMixin, Fmi2Slave, metacl
                 flags[n + vr] = FAST_FLAG | self._raises.get(vr, 0)
         self._raise = [self._raises.get(vr, 0) for vr in range(n)]
         self._need = [self._needs.get(vr, 0) for vr in range(n)]
-        native = (cls.do_step is SwarmSlave.do_step and declared(cls, "native_step", "step")
+        native = (cls.do_step is SwarmSlave.do_step and declared(cls, "native_step", *fast.NATIVE_METHODS)
                   and NATIVE_SIZES.get(cls.native_step) == (len(offs := self.native_offsets()), len(self.x)))
         self._ctl = array("I", [FAST_MAGIC, n, 0, self._ctl[STALE]] + flags + ([cls.native_step, *offs] if native else []))
         self._pin = (memoryview(self.r), memoryview(self._ctl), memoryview(self.x))  # none can be resized now

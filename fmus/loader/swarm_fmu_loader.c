@@ -60,7 +60,8 @@
  * at the slave's path, a build without it, ctypes missing) everything goes through pythonfmu.
  * swarm_fmu_loader_stats(component, counts) reports how many calls took which path (tests).
  *
- * The native step (fmi2DoStep of SatelliteDynamics and AttitudeReference). A model that declares
+ * The native step (fmi2DoStep of SatelliteDynamics and AttitudeReference) and the native refresh
+ * (AttitudeController's lazy outputs). A model that declares
  * a native step appends to ctl, after the per-vr flags, its kind (swarm_fmu_native.h) and the value
  * references of the vectors its step reads and writes, and registers a second buffer x of doubles:
  * the state its step keeps that is not a Real variable (the dynamics: J^-1, the time of the next
@@ -68,8 +69,14 @@
  * doStep with h > 0 finite and t finite runs swarm_fmu_native.c's transcription of the Python step
  * on r and x, here, without entering Python. Where the Python step would log (the motion became
  * non-finite) the native step writes nothing and the call goes to pythonfmu, which steps from the
- * same state and logs why. A block that is not well formed (an unknown kind, a value reference
- * beyond n, the wrong size of x) is refused: the slave then gets no fast path at all.
+ * same state and logs why. A model with a native refresh (the controller) has a fast getReal of
+ * an output whose stale bits are raised computed here: the refresh computes the stale stages on r
+ * and x and clears their bits, as the slave's refresh would, then the values are served from r; a
+ * doStep with stale bits raised (a master that reads only after the step) refreshes them all.
+ * Where the refresh declines (an input that is not finite or beyond 1e100, an attitude error that
+ * cannot be formed), nothing is written and the call goes to pythonfmu. A block that is not well
+ * formed (an unknown kind, a value reference beyond n, the wrong size of x) is refused: the slave
+ * then gets no fast path at all.
  * A get/set whose value or value-reference array is NULL while n > 0 is refused here with fmi2Error
  * and one message (pythonfmu's binary would dereference it).
  *
@@ -82,7 +89,7 @@
  * returns fmi2Fatal without reaching pythonfmu, and fmi2FreeInstance frees only this record.
  *
  * Compiled by fmus/build.py at `swarm-fmu build` time:
- *   cc -shared -fPIC -O2 -ffp-contract=off -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11
+ *   cc -shared -fPIC -O2 -ffp-contract=off -fno-builtin-pow -I<fmpy>/c-code -DSWARM_PY_MAJOR=3 -DSWARM_PY_MINOR=11
  *      -Wl,-z,nodelete -o <model>.so swarm_fmu_loader.c swarm_fmu_native.c -ldl -lm -lpthread
  * (nodelete: a host's dlclose never unloads it; pythonfmu's binary, which it loaded, stays too.)
  */
@@ -408,6 +415,7 @@ typedef struct {
     uint32_t *fast_ctl;                   /* its header and per-vr flags (see the top of this file) */
     uint32_t fast_n;                      /* value references 0 .. fast_n - 1 */
     native_step_fn native;                /* the model's native step (NULL: none) */
+    native_refresh_fn refresh;            /* its native refresh of stale outputs (NULL: none) */
     const uint32_t *native_off;           /* its value references (in ctl, after the flags) */
     double *native_x;                     /* its own state */
     int dead;                             /* a call returned fmi2Fatal: pythonfmu released the Python instance */
@@ -423,6 +431,7 @@ static void fast_off(Inst *r)
     r->fast_ctl = NULL;
     r->fast_n = 0;
     r->native = NULL;
+    r->refresh = NULL;
     r->native_off = NULL;
     r->native_x = NULL;
 }
@@ -431,13 +440,21 @@ static void fast_off(Inst *r)
  * width of each vector, and the size of its own state x */
 static const struct {
     native_step_fn fn;
+    native_refresh_fn refresh;
     uint32_t noff;
-    uint8_t width[DYN_OFFS > REF_OFFS ? DYN_OFFS : REF_OFFS];
+    uint8_t width[NATIVE_MAX_OFFS];
     uint32_t nx;
 } natives[NATIVE_KINDS] = {
-    [NATIVE_DYNAMICS] = {swarm_fmu_native_dynamics, DYN_OFFS, {9, 3, 1, 3, 3, 3, 3, 3, 3}, DYN_XS},
-    [NATIVE_REFERENCE] = {swarm_fmu_native_reference, REF_OFFS, {3, 3, 3, 3, 3, 3}, REF_XS},
+    [NATIVE_DYNAMICS] = {swarm_fmu_native_dynamics, NULL, DYN_OFFS, {9, 3, 1, 3, 3, 3, 3, 3, 3}, DYN_XS},
+    [NATIVE_REFERENCE] = {swarm_fmu_native_reference, NULL, REF_OFFS, {3, 3, 3, 3, 3, 3}, REF_XS},
+    [NATIVE_CONTROLLER] = {NULL, swarm_fmu_native_controller, CTL_OFFS, {15, 5, 9, 1, 1, 1, 1, 1, 10, 6}, CTL_XS},
 };
+
+/* r has a native refresh and its mode allows it (StepComplete) */
+static int native_refresh(const Inst *r, const uint32_t *ctl)
+{
+    return r->refresh && (ctl[2] & FAST_NATIVE);
+}
 
 /* The native block of ctl (ctl[FAST_HDR + 2n] on, len words): 1 if absent or well formed (and
  * then taken), 0 if not. */
@@ -452,6 +469,7 @@ static int native_take(Inst *r, const uint32_t *ctl, uint32_t n, uint32_t len, d
         if (ctl[1 + k] >= n || natives[kind].width[k] > n - ctl[1 + k])
             return 0;
     r->native = natives[kind].fn;
+    r->refresh = natives[kind].refresh;
     r->native_off = ctl + 1;
     r->native_x = x;
     return 1;
@@ -763,16 +781,19 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         return fmi2Error;
     if (null_arrays(r, "fmi2GetReal", n, vr, v))
         return fmi2Error;
-    const uint32_t *ctl = r->fast_ctl;
+    uint32_t *ctl = r->fast_ctl;
     if (ctl && n && (ctl[2] & FAST_GET)) {
-        const uint32_t m = r->fast_n, stale = ctl[3] & FAST_BITS, *flag = ctl + FAST_HDR;
+        const uint32_t m = r->fast_n, *flag = ctl + FAST_HDR;
+        uint32_t need = 0;                /* the stale bits the values need clear */
         size_t i;
         for (i = 0; i < n; i++) {
             const uint32_t k = vr[i];
-            if (k >= m || !(flag[k] & FAST_FLAG) || (flag[k] & stale))
+            if (k >= m || !(flag[k] & FAST_FLAG))
                 break;
+            need |= flag[k];
         }
-        if (i == n) {
+        need &= ctl[3] & FAST_BITS;
+        if (i == n && (!need || (native_refresh(r, ctl) && r->refresh(r->fast_r, r->native_x, r->native_off, &ctl[3], need)))) {
             const double *x = r->fast_r;
             for (i = 0; i < n; i++)
                 v[i] = x[vr[i]];
@@ -829,7 +850,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     uint32_t *ctl = r->fast_ctl;
     /* x - x == 0 exactly when x is finite, as the slave tests it */
     if (ctl && (ctl[2] & (FAST_STEP | FAST_NATIVE)) && h > 0.0 && h - h == 0.0 && t - t == 0.0) {
-        if ((ctl[2] & FAST_STEP) && !(ctl[3] & FAST_BITS)) {
+        const uint32_t stale = ctl[3] & FAST_BITS;
+        if ((ctl[2] & FAST_STEP) && (!stale || (native_refresh(r, ctl) && r->refresh(r->fast_r, r->native_x, r->native_off,
+                                                                                        &ctl[3], stale)))) {
             r->count[STAT_STEP_FAST]++;
             return fmi2OK;
         }

@@ -1,6 +1,7 @@
 """The native loader's fast path (fmus/loader/swarm_fmu_loader.c, "The fast path"): fmi2GetReal,
 fmi2SetReal (and the controller's fmi2DoStep) served in C from the buffer the Python slave shares
-with the loader, exactly as the slave would answer them, everything else through pythonfmu.
+with the loader, exactly as the slave would answer them, everything else through pythonfmu. (The
+native steps and the controller's native refresh, which compute in C: tests/fmus/test_native_step.py.)
 
 Each test drives the built FMUs with raw ctypes calls in a subprocess (a crash fails the test,
 not pytest) and reads the loader's counters (swarm_fmu_loader_stats): which calls were served in
@@ -87,10 +88,10 @@ out["log"] = LOG
         assert fast < 0.5 * slow, f"{kind}: fast path {fast * 1e6:.2f} µs vs pythonfmu {slow * 1e6:.2f} µs"
 
 
-def test_the_engine_pattern_enters_python_only_to_compute(loader_dirs):
-    """One satellite-step as the FMU engine does it: the state set (C), s read (Python: stage 1),
-    the coordination set (C), the torque read (Python: stage 2), doStep (C), the dynamics' torque
-    set (C) and doStep (C: its native step)."""
+def test_the_engine_pattern_never_enters_python(loader_dirs):
+    """One satellite-step as the FMU engine does it: the state set (C), s read (C: stage 1, the
+    native refresh), the coordination set (C), the torque read (C: stage 2), doStep (C), the
+    dynamics' torque set (C) and doStep (C: its native step)."""
     m = run(loader_dirs, r'''
 ctl, dyn = Inst("AttitudeController", "ctl").start(), Inst("SatelliteDynamics", "dyn").start()
 for k in range(10):
@@ -106,8 +107,8 @@ for k in range(10):
 out = {"ctl": ctl.stats(), "dyn": dyn.stats(), "log": LOG}
 ''')
     assert m["log"] == []
-    assert m["ctl"] == {"registered": 2, "get_fast": 10, "set_fast": 20, "step_fast": 10,
-                        "get_fwd": 20, "set_fwd": 0, "step_fwd": 0}
+    assert m["ctl"] == {"registered": 2, "get_fast": 30, "set_fast": 20, "step_fast": 10,
+                        "get_fwd": 0, "set_fwd": 0, "step_fwd": 0}
     assert m["dyn"] == {"registered": 2, "get_fast": 10, "set_fast": 10, "step_fast": 10,
                         "get_fwd": 0, "set_fwd": 0, "step_fwd": 0}
 
@@ -172,7 +173,9 @@ out["log"] = LOG
         assert got == w.get_real(list(range(w.vr_tau, w.vr_tau + 3)) + list(range(w.vr_hdot, w.vr_sat + 3)))
     w.do_step(0.0, 0.01)
     assert m["h"] == w.get_real(list(range(w.vr_h, w.vr_h + 3)))
-    for st in m["stats"]:
+    ctl, *others = m["stats"]                  # the controller's stages computed in C (its native refresh)
+    assert ctl["registered"] == 2 and ctl["set_fast"] == 3 and (ctl["get_fast"], ctl["get_fwd"]) == (6, 0)
+    for st in others:
         assert st["registered"] == 2 and st["set_fast"] >= 2 and st["get_fwd"] >= 2
 
 

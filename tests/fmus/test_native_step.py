@@ -197,26 +197,41 @@ def _enum(text, first):
     return out
 
 
+#: per native kind, the first and the last variable of each span of value references it takes
+SPANS = {"DYNAMICS": [("J[1]", "J[9]"), ("torque_B[1]", "torque_B[3]"), ("actuator_fail_time",) * 2,
+                      ("actuator_stuck_B[1]", "actuator_stuck_B[3]"), ("torque_bias_B[1]", "torque_bias_B[3]"),
+                      ("disturbance_B[1]", "disturbance_B[3]"), ("sigma_BN[1]", "sigma_BN[3]"),
+                      ("omega_BN_B[1]", "omega_BN_B[3]"), ("torque_applied_B[1]", "torque_applied_B[3]")],
+         "REFERENCE": [("amplitude[1]", "amplitude[3]"), ("period[1]", "period[3]"), ("phase[1]", "phase[3]"),
+                       ("sigma_RN[1]", "sigma_RN[3]"), ("omega_RN_R[1]", "omega_RN_R[3]"),
+                       ("omega_dot_RN_R[1]", "omega_dot_RN_R[3]")],
+         "CONTROLLER": [("sigma_BN[1]", "omega_dot_RN_R[3]"), ("coord_K", "coord_Phi"), ("J0[1]", "J0[9]"),
+                        ("alpha",) * 2, ("eps",) * 2, ("d0",) * 2, ("u_max",) * 2, ("boundary_layer",) * 2,
+                        ("s[1]", "theta_err_deg"), ("torque_cmd_B[1]", "torque_B[3]")]}
+
+
 def test_the_layouts_of_the_slave_and_of_the_loader_agree():
+    from swarm_fmu_fmus.swarm_fmu_controller import AttitudeController
     header = (LOADER / "swarm_fmu_native.h").read_text()
     loader = (LOADER / "swarm_fmu_loader.c").read_text()
     kinds = _enum(header, "NATIVE_NONE")
-    assert kinds["NATIVE_DYNAMICS"] == fast.NATIVE_DYNAMICS and kinds["NATIVE_REFERENCE"] == fast.NATIVE_REFERENCE
-    x_dyn, x_ref = _enum(header, "DYN_X_JINV"), _enum(header, "REF_X_SUBSTEPS")
-    assert {k: v for k, v in x_dyn.items() if k != "DYN_XS"} == {k: getattr(fast, k) for k in x_dyn if k != "DYN_XS"}
-    assert x_ref["REF_X_SUBSTEPS"] == fast.REF_X_SUBSTEPS
-    for cls, kind, offs, xs in ((SatelliteDynamics, "DYNAMICS", "DYN_J", x_dyn["DYN_XS"]),
-                                (AttitudeReference, "REFERENCE", "REF_AMP", x_ref["REF_XS"])):
+    xs = {"DYNAMICS": _enum(header, "DYN_X_JINV"), "REFERENCE": _enum(header, "REF_X_SUBSTEPS"),
+          "CONTROLLER": _enum(header, "CTL_X_LIN")}
+    for kind, cls, offs in (("DYNAMICS", SatelliteDynamics, "DYN_J"), ("REFERENCE", AttitudeReference, "REF_AMP"),
+                            ("CONTROLLER", AttitudeController, "CTL_IN")):
+        assert kinds["NATIVE_" + kind] == getattr(fast, "NATIVE_" + kind) == cls.native_step
+        *x_names, size = xs[kind]
+        assert {k: xs[kind][k] for k in x_names} == {k: getattr(fast, k) for k in x_names}   # the slots of x
         names = list(_enum(header, offs))[:-1]
-        assert fast.NATIVE_SIZES[kinds["NATIVE_" + kind]] == (len(names), xs)
-        widths = re.search(r"\[NATIVE_" + kind + r"\] = \{\w+, \w+, \{([\d, ]+)\}", loader).group(1)
+        assert fast.NATIVE_SIZES[cls.native_step] == (len(names), xs[kind][size])
+        widths = re.search(r"\[NATIVE_" + kind + r"\] = \{\w+, \w+, \w+, \{([\d, ]+)\}", loader).group(1)
         widths = [int(w) for w in widths.split(",")]
         m = cls(instance_name="x")
         assert m._fast_mode & fast.FAST_NATIVE and list(m._ctl[-len(names) - 1:]) == [cls.native_step, *m.native_offsets()]
-        names_by_vr = {vr: v.name for vr, v in m.vars.items()}
-        for vr, w in zip(m.native_offsets(), widths, strict=True):     # each offset starts one vector of w Reals
-            base = names_by_vr[vr].split("[")[0]
-            assert [names_by_vr[vr + k] for k in range(w)] == ([f"{base}[{k + 1}]" for k in range(w)] if w > 1 else [base])
+        name = {vr: v.name for vr, v in m.vars.items()}
+        spans = [(name[vr], name[vr + w - 1]) for vr, w in zip(m.native_offsets(), widths, strict=True)]
+        assert spans == SPANS[kind]
+        assert all(vr + k in m._reals for vr, w in zip(m.native_offsets(), widths) for k in range(w))
 
 
 def test_a_model_that_overrides_its_step_gets_no_native_step():
@@ -227,3 +242,116 @@ def test_a_model_that_overrides_its_step_gets_no_native_step():
     m = Tweaked(instance_name="x")
     assert not m._fast_mode & fast.FAST_NATIVE
     assert len(m._ctl) == fast.HDR + 2 * m._ctl[1]             # no native block for the loader
+
+
+# ---- the controller's native refresh ----------------------------------------------------------
+CTL_DRIVE = r'''
+m = Inst("AttitudeController", "x")
+m.fmu.setupExperiment(startTime=0.0)
+m.fmu.enterInitializationMode()
+P = CASE["params"]
+reals = {k: v for k, v in P.items() if isinstance(v, float)}
+assert m.set(list(reals), list(reals.values())) == 0
+for k, v in P.items():
+    if isinstance(v, bool):
+        m.fmu.setBoolean([m.vr[k]], [v])
+    elif isinstance(v, int):
+        m.fmu.setInteger([m.vr[k]], [v])
+m.fmu.exitInitializationMode()
+rows = []
+for k, (state, coord) in enumerate(zip(CASE["states"], CASE["coords"])):
+    assert m.set(STATE, state) == 0
+    if CASE["read_before_step"]:
+        row = m.get(V3("s"))[1]                      # stage 1 alone, before the coordination inputs
+        assert m.set(COORD, coord) == 0
+        row += m.get(V3("torque_B") + V3("torque_cmd_B"))[1] + m.get(CASE["outputs"])[1]
+        assert m.step(k * 0.01, 0.01) == 0
+    else:                                            # a master that reads only after the step
+        assert m.set(COORD, coord) == 0
+        assert m.step(k * 0.01, 0.01) == 0
+        row = m.get(V3("s") + V3("torque_B") + V3("torque_cmd_B") + CASE["outputs"])[1]
+    rows.append([x.hex() for x in row])
+out = {"rows": rows, "stats": m.stats(), "log": LOG}
+'''
+CTL_OUTPUTS = [f"{v}[{k}]" for v in ("sigma_BR", "omega_BR_B") for k in (1, 2, 3)] + ["theta_err_deg"]
+STATE_NAMES = [f"{v}[{k}]" for v in ("sigma_BN", "omega_BN_B", "sigma_RN", "omega_RN_R", "omega_dot_RN_R")
+               for k in (1, 2, 3)]
+COORD_NAMES = ["coord_K", "coord_S[1]", "coord_S[2]", "coord_S[3]", "coord_Phi"]
+
+
+def _pow_sensitive(count):
+    """MRP components b in (0, 1) for which (1 + b*b) ** 2 (libm's pow) is not (1 + b*b) * (1 + b*b)."""
+    rng = np.random.default_rng(0)
+    out = []
+    while len(out) < count:
+        b = float(rng.uniform(0.05, 0.95))
+        x = 1.0 + b * b
+        if x ** 2.0 != x * x:
+            out.append(b)
+    return out
+
+
+POW_SENSITIVE = _pow_sensitive(4)
+
+
+def controller_case(seed, steps, kind, read_before_step=True, **params):
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    J0 = q @ np.diag(rng.uniform(2.0, 4.0, 3)) @ q.T
+    states = np.concatenate([rng.uniform(-0.9, 0.9, (steps, 3)), rng.normal(0, 0.3, (steps, 3)),
+                             rng.uniform(-0.9, 0.9, (steps, 3)), rng.normal(0, 0.05, (steps, 6))], axis=1).tolist()
+    coords = np.concatenate([rng.uniform(0, 20, (steps, 1)), rng.normal(0, 0.05, (steps, 3)),
+                             rng.uniform(0, 0.01, (steps, 1))], axis=1).tolist()
+    r = np.array(states[2][6:9])
+    states[1][0:3] = (r + rng.normal(0, 3e-5, 3)).tolist()           # |sigma_BR| < eps: the C1 patch of sig()
+    states[1][6:9] = r.tolist()
+    states[2][0:3] = (-r / (r @ r)).tolist()                          # the shadow set of sigma_RN: den = 0
+    states[3][0:3] = [0.0, -0.0, 0.0]
+    states[4][0] = 1e200                                              # beyond the native domain: Python's
+    for k, b1 in zip(range(5, 9), POW_SENSITIVE):                     # sigma_BR = sigma_BN: dcm's (1 + n2) ** 2
+        states[k][0:3], states[k][6:9] = [b1, 0.0, 0.0], [0.0, 0.0, 0.0]
+    p = {**{f"J0[{k + 1}]": float(x) for k, x in enumerate(J0.ravel())}, "manifold_kind": kind, **params}
+    return {"params": p, "states": states, "coords": coords, "outputs": CTL_OUTPUTS,
+            "read_before_step": read_before_step}
+
+
+def controller_oracle(case):
+    from swarm_fmu_fmus.swarm_fmu_controller import AttitudeController
+    m = AttitudeController(instance_name="x")
+    assert not m.shared
+    vr = {v.name: k for k, v in m.vars.items()}
+    m.setup_experiment(0.0)
+    m.enter_initialization_mode()
+    for k, v in case["params"].items():
+        setter = m.set_boolean if isinstance(v, bool) else m.set_integer if isinstance(v, int) else m.set_real
+        setter([vr[k]], [v])
+    m.exit_initialization_mode()
+    names = [f"{v}[{k}]" for v in ("s", "torque_B", "torque_cmd_B") for k in (1, 2, 3)] + case["outputs"]
+    rows = []
+    for k, (state, coord) in enumerate(zip(case["states"], case["coords"])):
+        m.set_real([vr[n] for n in STATE_NAMES], state)
+        m.set_real([vr[n] for n in COORD_NAMES], coord)
+        rows.append([x.hex() for x in m.get_real([vr[n] for n in names])])
+        assert m.do_step(k * 0.01, 0.01)
+    return rows
+
+
+CTL_CASES = {"fsm, read before the step": controller_case(11, 200, 1),
+             "fsm, read after the step, no torque limit": controller_case(12, 150, 1, False, limit_torque=False),
+             "lsm, boundary layer, tight limit": controller_case(13, 150, 2, boundary_layer=0.05, u_max=0.02),
+             "tsm, read after the step": controller_case(14, 150, 3, False, d0=0.1)}
+
+
+@pytest.mark.parametrize("name", list(CTL_CASES))
+def test_the_controllers_native_refresh_gives_the_python_laws_floats_bit_for_bit(loader_dirs, name):
+    case = CTL_CASES[name]
+    m = run(loader_dirs, case, code=CTL_DRIVE)
+    rows = controller_oracle(case)
+    assert m["log"] == [] and len(m["rows"]) == len(rows) == len(case["states"])
+    first = next((k for k, (a, b) in enumerate(zip(m["rows"], rows)) if a != b), None)
+    assert first is None, f"step {first}: native {m['rows'][first]} != Python {rows[first]}"
+    n, st = len(rows), m["stats"]
+    if case["read_before_step"]:     # step 4's 1e200 went to Python twice (s, then the torque)
+        assert (st["get_fwd"], st["get_fast"], st["step_fwd"], st["step_fast"]) == (2, 3 * n - 2, 0, n)
+    else:                            # its doStep went to Python; every get after a doStep is fresh
+        assert (st["get_fwd"], st["get_fast"], st["step_fwd"], st["step_fast"]) == (0, n, 1, n - 1)
