@@ -9,10 +9,11 @@ import threading
 from swarm_fmu.wiring.check import FmuInterfaceError
 
 
-#: the smallest swarm at which 2 processes beat 1 on the ring
-#: (benchmarks/bench_processes.py on 2 cores: 1.5x at N = 128 and 256 with the load average below 1,
-#: no gain when other work keeps both cores busy; docs/processes.md): ``--processes auto`` uses 2 from here
-BREAK_EVEN_N = 128
+#: the smallest swarm at which 2 processes reliably beat 1 on the ring, or None: ``--processes auto``
+#: uses 2 from here. None since the FMUs compute in C (the native steps): benchmarks/bench_processes.py
+#: on 2 cores gave 0.78-1.32x at N = 64 .. 1000 in one invocation and 1.01-1.15x in the next
+#: (docs/processes.md), so auto keeps one process at every size; it was 128 before (about 1.5x then)
+BREAK_EVEN_N: int | None = None
 
 
 class ProcessesRefused(FmuInterfaceError):
@@ -27,10 +28,11 @@ def usable_cpus() -> int:
 
 
 def auto_processes(scenario, engine: str = "fmu", cpus: int | None = None) -> int:
-    """``--processes auto``: 2 worker processes from BREAK_EVEN_N satellites up, on a machine
-    with 2 or more cores, for the FMU engine and the built-in FMUs; otherwise 1."""
+    """``--processes auto``: 2 worker processes from BREAK_EVEN_N satellites up (if it is set), on
+    a machine with 2 or more cores, for the FMU engine and the built-in FMUs; otherwise 1."""
     cpus = usable_cpus() if cpus is None else cpus
-    if engine != "fmu" or scenario.uses_own_fmus or cpus < 2 or scenario.sweep is not None:
+    if (BREAK_EVEN_N is None or engine != "fmu" or scenario.uses_own_fmus or cpus < 2
+            or scenario.sweep is not None):
         return 1
     return 2 if len(scenario.satellites) >= BREAK_EVEN_N else 1
 

@@ -40,8 +40,9 @@ def _parser():
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
     ap.add_argument("--processes", type=_processes_arg, default="auto", metavar="P|auto",
                     help="FMU engine: step the satellites' FMU instances in P processes (this one and P-1"
-                         " workers; results bit-identical to P = 1); auto (default): 2 from the swarm size"
-                         " at which 2 processes were measured faster (docs/processes.md), else 1")
+                         " workers; results bit-identical to P = 1); auto (default): 1, as 2 processes were not"
+                         " measured reliably faster at any swarm size since the FMUs compute in C"
+                         " (docs/processes.md)")
     ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
     ap.add_argument("--check", action="store_true",
                     help="validate the scenario and list its links (and the satellites cut off, if the "

@@ -192,9 +192,13 @@ def _interrupting_execute(sc, out, plant, sink):
     return execute(sc, out, "fmu", plant=plant, stop=sink)
 
 
-def test_auto_chooses_one_process_below_the_break_even():
-    small = load_scenario(RING, [f"satellites.generate.count={BREAK_EVEN_N - 1}"])
-    big = load_scenario(RING, [f"satellites.generate.count={BREAK_EVEN_N}"])
+def test_auto_chooses_one_process_below_the_break_even(monkeypatch):
+    from swarm_fmu_runner import procs_policy
+    largest = load_scenario(RING, ["satellites.generate.count=1000"])
+    assert BREAK_EVEN_N is None and auto_processes(largest, "fmu", cpus=2) == 1   # measured: no size pays
+    monkeypatch.setattr(procs_policy, "BREAK_EVEN_N", 128)                        # the rule, were one measured
+    small = load_scenario(RING, ["satellites.generate.count=127"])
+    big = load_scenario(RING, ["satellites.generate.count=128"])
     assert auto_processes(small, "fmu", cpus=2) == 1
     assert auto_processes(big, "fmu", cpus=2) == 2
     assert auto_processes(big, "fmu", cpus=1) == 1
