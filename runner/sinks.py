@@ -81,8 +81,11 @@ PAIR_CHUNK = 256
 class SummarySink:
     """The end-of-run summary, online: memory does not grow with t_end.
 
-    Every step goes into a block of ``SUMMARY_BLOCK`` steps (theta_e and sigma of every
-    satellite); at each block end the block is processed at once (the pairs' theta_ij with
+    Every step goes into a block of ``SUMMARY_BLOCK`` steps (theta_e, sigma and both torques of
+    every satellite: one row per satellite, ROW; with a plant whose values are one array,
+    FmuPlant.values, gathered from it in one numpy call); at each block end the block is
+    processed at once (the torques' peaks and saturation counts, with Python's max() and > rules
+    bit for bit; the pairs' theta_ij with
     relative_angle_deg) into accumulators per column -- each satellite's theta_e, then each
     pair of ``output.pairs`` (selected_pairs) -- and per tolerance: the last step above the
     tolerance (settling, analysis.settling_times' rule and floats), the final value, the rows of
@@ -104,10 +107,12 @@ class SummarySink:
         self.columns = self.names + self.table_pairs   #: the accumulators' columns, in order
         self.tolerances = tuple(sim.tolerances_deg)
         self.h, self.n_steps, self.t_end = sim.h, sim.n_steps, sim.t_end
-        self.u_max = [s.controller.u_max for s in scenario.satellites]
-        self.peak = [0.0] * N          # commanded torque, before the limit
-        self.peak_applied = [0.0] * N  # what the dynamics gets (limit, actuator faults)
-        self.saturated = [0] * N
+        self._umax = np.array([math.inf if s.controller.u_max is None else s.controller.u_max
+                               for s in scenario.satellites], dtype=float)
+        self._peak = np.zeros(N)            # commanded torque, before the limit
+        self._peak_applied = np.zeros(N)    # what the dynamics gets (limit, actuator faults)
+        self._saturated = np.zeros(N, dtype=np.int64)
+        self._rows = None                   # FmuPlant: the values' indices of each satellite's ROW
         self.steps = 0
         n = sim.n_steps + 1
         if keep_series:
@@ -116,8 +121,7 @@ class SummarySink:
             self.sigma = np.full((n, N, 3), np.nan)
         self.keep_series = keep_series
         self.block = max(1, min(int(block), n))
-        self._th = np.full((self.block, N), np.nan)       # the current block
-        self._sig = np.full((self.block, N, 3), np.nan)
+        self._blk = np.full((self.block, N, ROW), np.nan)  # the current block
         self._b0 = 0                                      # its first step
         self._done = 0                                    # steps processed into the accumulators
         self._ij = np.array(self.pair_index, dtype=np.int64).reshape(-1, 2)
@@ -139,25 +143,32 @@ class SummarySink:
         if k - self._b0 >= self.block:
             self._process()
         r = k - self._b0
-        th = self._th[r]
-        for i, o in enumerate(plant.out):
-            th[i] = o[THETA]
-            u = o[TORQUE_CMD]
-            m = max(abs(u[0]), abs(u[1]), abs(u[2]))
-            if m > self.peak[i]:
-                self.peak[i] = m
-            ua = o[TORQUE]
-            ma = max(abs(ua[0]), abs(ua[1]), abs(ua[2]))
-            if ma > self.peak_applied[i]:
-                self.peak_applied[i] = ma
-            um = self.u_max[i]
-            if um is not None and m > um:
-                self.saturated[i] += 1
-        self._sig[r] = [x[SIGMA] for x in plant.x]
+        if self._rows is None:
+            self._rows = _row_indices(plant)
+        if self._rows is not False:
+            self._blk[r] = np.frombuffer(plant.values())[self._rows]
+        else:
+            self._blk[r] = [(o[THETA], *x[SIGMA], *o[TORQUE_CMD], *o[TORQUE]) for o, x in zip(plant.out, plant.x)]
         if self.keep_series:
-            self.theta[k] = th
-            self.sigma[k] = self._sig[r]
+            self.theta[k] = self._blk[r, :, 0]
+            self.sigma[k] = self._blk[r, :, 1:4]
         self.steps = k + 1
+
+    # the torque measures, per satellite (lists of floats, ints), current to the last step
+    @property
+    def peak(self):
+        self._process()
+        return self._peak.tolist()
+
+    @property
+    def peak_applied(self):
+        self._process()
+        return self._peak_applied.tolist()
+
+    @property
+    def saturated(self):
+        self._process()
+        return self._saturated.tolist()
 
     # ---- the block ----------------------------------------------------------------------
 
@@ -165,7 +176,12 @@ class SummarySink:
         """Fold the steps of the current block not yet processed into the accumulators."""
         a, b = self._done - self._b0, self.steps - self._b0
         if b > a:
-            self.process_rows(self._done, self._th[a:b], self._sig[a:b])
+            rows = self._blk[a:b]
+            m, ma = _max_abs3(rows[:, :, 4:7]), _max_abs3(rows[:, :, 7:10])
+            self._peak = _running_max(self._peak, m)
+            self._peak_applied = _running_max(self._peak_applied, ma)
+            self._saturated += np.count_nonzero(m > self._umax, axis=0)
+            self.process_rows(self._done, rows[:, :, 0], rows[:, :, 1:4])
         if self.steps - self._b0 >= self.block:          # the block is full: start the next
             self._b0 = self.steps
 
@@ -246,6 +262,35 @@ class SummarySink:
                          "peak_applied_torque": self.peak_applied[c] if sat else math.nan,
                          "saturated_share": self.saturated[c] / max(n, 1) if sat else math.nan})
         return rows
+
+
+#: a satellite's row in SummarySink's block: theta_e, sigma_BN (3), torque_cmd_B (3), the applied torque (3)
+ROW = 10
+
+
+def _row_indices(plant):
+    """(N, ROW) indices into FmuPlant.values() of each satellite's row, or False for a plant
+    without one values array (state_slots: x (6), out (13), s (3) per satellite)."""
+    if not (hasattr(plant, "values") and hasattr(plant, "state_slots")):
+        return False
+    x, out = list(range(6)), list(range(6, 19))
+    cols = [out[THETA]] + x[SIGMA] + out[TORQUE_CMD] + out[TORQUE]
+    return np.array([[slots[c] for c in cols] for slots in plant.state_slots], dtype=np.intp).reshape(-1, ROW)
+
+
+def _max_abs3(u):
+    """max(abs(u[..., 0]), abs(u[..., 1]), abs(u[..., 2])) as Python's max() picks it (the first
+    of the largest; a NaN is kept only where it comes first)."""
+    a = np.abs(u)
+    m = a[..., 0]
+    m = np.where(a[..., 1] > m, a[..., 1], m)
+    return np.where(a[..., 2] > m, a[..., 2], m)
+
+
+def _running_max(peak, rows):
+    """peak after `if x > peak: peak = x` for each row of x in turn (NaN never replaces)."""
+    top = np.fmax.reduce(rows, axis=0) if rows.shape[0] else peak
+    return np.where(top > peak, top, peak)
 
 
 def floor_measures(acc: dict, floor_from: float) -> tuple[np.ndarray, np.ndarray]:
