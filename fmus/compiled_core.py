@@ -115,6 +115,13 @@ setup(script_args=sys.argv[1:], ext_modules=cythonize(
 '''
 
 
+def is_built(cache=None) -> bool:
+    """build() has nothing to compile: the compiled core is in the cache, or the core is pure Python."""
+    from .build import cache_root
+    k = key()
+    return k == "pure" or (Path(cache or cache_root()) / "core" / k / OK_FILE).is_file()
+
+
 def build(cache=None) -> Path | None:
     """The folder of the compiled core (built now if it is not in the cache), or None (with a
     one-line notice on stderr) if it cannot be compiled here."""

@@ -67,6 +67,23 @@ def check_fmus(scenario, fmu_paths: dict):
     return wiring, list(dict.fromkeys(problems))
 
 
+def build_first(engine: str, fmu_dir=None) -> float:
+    """Build what ``engine`` needs and is not built yet (the FMUs, with the compiled core, for
+    "fmu"; the compiled core for "direct"): the seconds that took, 0.0 if all was built."""
+    from swarm_fmu_fmus import compiled_core
+    from swarm_fmu_fmus.build import ensure_built, is_current
+    t0 = time.perf_counter()
+    if engine == "fmu":
+        if is_current(fmu_dir):
+            return 0.0
+        ensure_built(fmu_dir)
+    else:
+        if compiled_core.is_built():
+            return 0.0
+        compiled_core.build()
+    return time.perf_counter() - t0
+
+
 def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant:
     """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct";
     ``processes`` > 1: the FMU engine's instances over that many worker processes
@@ -108,9 +125,10 @@ class Outcome:
     message: str
     summary: SummarySink
     log: Path | None            #: the final MCAP (<name>.mcap, .failed.mcap or .interrupted.mcap)
-    wall_s: float
+    wall_s: float               #: the run's wall time, without build_s
     interrupt: BaseException | None = None   #: the Interrupted / KeyboardInterrupt that stopped it
     write_error: BaseException | None = None  #: the McapWriteError if the log could not be written
+    build_s: float = 0.0        #: the time spent first building the FMUs or the compiled core (0: all built)
 
     @property
     def t_reached(self) -> float:
@@ -224,9 +242,12 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
     t0 = time.perf_counter()
     started = start_log(out) if plant is None else None
+    build_s = 0.0
     try:
         network = make_network(scenario)
         if plant is None:
+            build_s = build_first(engine, fmu_dir)      # a first run's build: not the run's time
+            t0 += build_s
             plant = make_plant(scenario, engine, fmu_dir)
     except BaseException as e:
         if started is not None:
@@ -244,7 +265,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     except McapWriteError as e:        # the log cannot even be created: nothing was run
         plant.close()
         return Outcome("failed", write_error_message(e), summary, None,
-                       time.perf_counter() - t0, write_error=e)
+                       time.perf_counter() - t0, write_error=e, build_s=build_s)
     except BaseException:
         if started is not None:
             started.discard()          # a no-op once it opened (or failed to open) the log
@@ -280,7 +301,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
             plant.close()              # an instance that went fatal is left alone (fmi.Instance)
     if werr is not None:
         message = write_error_message(werr, message if message != str(werr) else "")
-    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr)
+    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr, build_s)
 
 
 def write_error_message(e: McapWriteError, also: str = "") -> str:

@@ -13,8 +13,9 @@ def _num(x, fmt):
     return "" if x is None or x != x else format(x, fmt)
 
 
-def print_summary(rows, tolerances, wall, sim_time, out):
-    """The end-of-run table. Torques: `peak cmd` is the largest |u| component the law commands
+def print_summary(rows, tolerances, wall, sim_time, out, build_s=0.0, built=""):
+    """The end-of-run table (``build_s``: the time ``built``, the FMUs or the compiled core, took
+    to build before the run: said on a line of its own, not in the wall time). Torques: `peak cmd` is the largest |u| component the law commands
     (before the limit), `peak applied` the largest the dynamics gets (after the limit and any
     actuator fault); `saturated`: share of the steps in which the command exceeds u_max."""
     head = ["", *[f"settle {tol:g} deg" for tol in tolerances], "final deg",
@@ -37,3 +38,6 @@ def print_summary(rows, tolerances, wall, sim_time, out):
     from swarm_fmu.analysis import settling_rule
     print(f"settle: {settling_rule()}")
     print(f"wall time {wall:.2f} s for {sim_time:g} s simulated (real-time factor {sim_time / wall:.1f}x); log: {out}")
+    if build_s:
+        print(f"before the run: built {built} in {build_s:.1f} s (not in the wall time; kept in the build"
+              " cache, so later runs skip it)")

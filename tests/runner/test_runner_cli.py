@@ -84,3 +84,18 @@ def test_fmu_dir_with_fmus_it_did_not_build_is_refused_and_left_alone(tmp_path, 
     assert (foreign / "SatelliteDynamics.fmu").read_bytes() == b"a user's own FMU"
     assert sorted(p.name for p in foreign.iterdir()) == ["SatelliteDynamics.fmu"]
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_a_first_run_says_how_long_the_build_took_and_keeps_it_out_of_the_wall_time(paper, tmp_path, capsys):
+    import re
+    fmus = tmp_path / "fmus"                       # empty: this run builds the FMUs into it
+    args = [str(paper), "--set", "simulation.t_end=1", "--fmu-dir", str(fmus)]
+    assert main(args + ["-o", str(tmp_path / "a.mcap")]) == 0
+    text = capsys.readouterr().out
+    m = re.search(r"wall time ([\d.]+) s .*\nbefore the run: built the FMUs and the compiled core in ([\d.]+) s", text)
+    assert m, text[-600:]
+    wall, build = map(float, m.groups())
+    assert build > wall                            # seconds of building, not in the 1 s run's wall time
+    assert main(args + ["-o", str(tmp_path / "b.mcap")]) == 0       # built now: nothing to say
+    text = capsys.readouterr().out
+    assert "real-time factor" in text and "before the run" not in text

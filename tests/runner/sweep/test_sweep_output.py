@@ -80,7 +80,8 @@ def test_memory_urls_in_process_and_on_dask_threads(sweep_file, fmu_dir, swarm_r
     path = sweep_file(SWEEP, t_end=0.3)
     assert swarm_run(path, "--workers", 0, "-o", "memory://swarm-test/serial", "--fmu-dir", fmu_dir, "-q") == 0
     # threads in this process share its memory file system: the workers write there directly
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster:   # 8787 may be taken
         assert swarm_run(path, "--scheduler", cluster.scheduler_address, "-o", "memory://swarm-test/dask",
                          "--fmu-dir", fmu_dir, "-q") == 0
     pd.testing.assert_frame_equal(_memory_sweep("memory://swarm-test/serial"),
