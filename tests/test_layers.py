@@ -29,3 +29,16 @@ def test_the_library_never_finds_the_checkout():
             if "parents[" in text and "__file__" in text:
                 bad.append(str(f.relative_to(ROOT)))
     assert not bad, bad
+
+
+def test_the_fmu_code_contract_names_every_module_an_fmu_bundles():
+    """pyproject's contract for the FMUs' code (TOML cannot read stage.BASE_PARTS) lists the base,
+    each of its parts and each FMU script: the modules a new part or FMU adds are covered."""
+    import tomllib
+    from swarm_fmu_fmus.build import SCRIPTS
+    from swarm_fmu_fmus.build_network import SCRIPT as NETWORK
+    from swarm_fmu_fmus.stage import base_files
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    fmu = next(c for c in contracts if c["name"].startswith("The FMU scripts use only"))
+    bundled = [f.stem for f in base_files()] + [Path(s).stem for s in SCRIPTS.values()] + [NETWORK.stem]
+    assert sorted(fmu["source_modules"]) == sorted(f"swarm_fmu_fmus.{m}" for m in bundled)
