@@ -450,10 +450,11 @@ static const struct {
     [NATIVE_CONTROLLER] = {NULL, swarm_fmu_native_controller, CTL_OFFS, {15, 5, 9, 1, 1, 1, 1, 1, 10, 6}, CTL_XS},
 };
 
-/* r has a native refresh and its mode allows it (StepComplete) */
-static int native_refresh(const Inst *r, const uint32_t *ctl)
+/* the stale stages `bits` computed by r's native refresh, if it has one and its mode allows it
+ * (StepComplete): 1 if they are current now, 0 if the call must go to pythonfmu */
+static int refreshed(Inst *r, uint32_t *ctl, uint32_t bits)
 {
-    return r->refresh && (ctl[2] & FAST_NATIVE);
+    return r->refresh && (ctl[2] & FAST_NATIVE) && r->refresh(r->fast_r, r->native_x, r->native_off, &ctl[3], bits);
 }
 
 /* The native block of ctl (ctl[FAST_HDR + 2n] on, len words): 1 if absent or well formed (and
@@ -793,7 +794,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
             need |= flag[k];
         }
         need &= ctl[3] & FAST_BITS;
-        if (i == n && (!need || (native_refresh(r, ctl) && r->refresh(r->fast_r, r->native_x, r->native_off, &ctl[3], need)))) {
+        if (i == n && (!need || refreshed(r, ctl, need))) {
             const double *x = r->fast_r;
             for (i = 0; i < n; i++)
                 v[i] = x[vr[i]];
@@ -851,8 +852,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     /* x - x == 0 exactly when x is finite, as the slave tests it */
     if (ctl && (ctl[2] & (FAST_STEP | FAST_NATIVE)) && h > 0.0 && h - h == 0.0 && t - t == 0.0) {
         const uint32_t stale = ctl[3] & FAST_BITS;
-        if ((ctl[2] & FAST_STEP) && (!stale || (native_refresh(r, ctl) && r->refresh(r->fast_r, r->native_x, r->native_off,
-                                                                                        &ctl[3], stale)))) {
+        if ((ctl[2] & FAST_STEP) && (!stale || refreshed(r, ctl, stale))) {
             r->count[STAT_STEP_FAST]++;
             return fmi2OK;
         }
