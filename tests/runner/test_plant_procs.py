@@ -227,6 +227,11 @@ def test_own_fmus_are_refused_with_more_than_one_process(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+#: simulated seconds of a run that a test stops from outside: long enough to be running still when
+#: the signal comes (600 s of the 8-satellite ring ended within seconds once the FMUs computed in C)
+LONG_RUN = 36000
+
+
 def _ring_cmd(tmp_path, fmu_dir, t_end):
     return SWARM_RUN + [str(RING), "--set", "satellites.generate.count=8", "--set", f"simulation.t_end={t_end}",
                         "--processes", "2", "--fmu-dir", str(fmu_dir), "-q", "-o", str(tmp_path / "r.mcap")]
@@ -262,7 +267,7 @@ def test_swarm_run_processes_2_runs_and_leaves_nothing(fmu_dir, tmp_path):
 
 def test_ctrl_c_to_the_process_group_stops_the_run_at_a_step_and_the_workers(fmu_dir, tmp_path):
     shm = set(_shm())
-    p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, 600), stderr=subprocess.PIPE, text=True,
+    p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     kids = _wait_for_workers(p)
     os.killpg(p.pid, signal.SIGINT)            # as a terminal's Ctrl-C: master and workers
@@ -276,7 +281,7 @@ def test_ctrl_c_to_the_process_group_stops_the_run_at_a_step_and_the_workers(fmu
 
 
 def test_workers_do_not_outlive_a_killed_master(fmu_dir, tmp_path):
-    p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, 600), stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.DEVNULL, start_new_session=True)
     kids = _wait_for_workers(p)
     assert kids
     os.kill(p.pid, signal.SIGKILL)
