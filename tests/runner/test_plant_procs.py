@@ -228,8 +228,8 @@ def test_own_fmus_are_refused_with_more_than_one_process(tmp_path):
 
 
 #: simulated seconds of a run that a test stops from outside: long enough to be running still when
-#: the signal comes (600 s of the 8-satellite ring ended within seconds once the FMUs computed in C)
-LONG_RUN = 36000
+#: the signal comes, short enough that its set-up (the network's checks) stays quick
+LONG_RUN = 3000
 
 
 def _ring_cmd(tmp_path, fmu_dir, t_end):
@@ -246,6 +246,21 @@ def _wait_for_workers(p, n=1, timeout=60):
             return _kids(p.pid)
         time.sleep(0.05)
     raise AssertionError("no worker started")
+
+
+def _stepping(folder, p, timeout=120):
+    """Wait until the run writes its log (the hidden .part file grew once more): it is stepping,
+    past the workers' start."""
+    deadline, first = time.monotonic() + timeout, None
+    while time.monotonic() < deadline and p.poll() is None:
+        parts = list(folder.glob(".*.part"))
+        size = parts[0].stat().st_size if parts else 0
+        if first is None and size:
+            first = size
+        elif first is not None and size > first:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"the run did not start stepping (exit {p.poll()})")
 
 
 def _gone(pids, timeout=10):
@@ -270,6 +285,7 @@ def test_ctrl_c_to_the_process_group_stops_the_run_at_a_step_and_the_workers(fmu
     p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     kids = _wait_for_workers(p)
+    _stepping(tmp_path, p)                     # the signal at a step, not during the workers' start
     os.killpg(p.pid, signal.SIGINT)            # as a terminal's Ctrl-C: master and workers
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
