@@ -248,6 +248,12 @@ def _wait_for_workers(p, n=1, timeout=60):
     raise AssertionError("no worker started")
 
 
+def _default_sigint():
+    # a child of a non-interactive shell's background job inherits SIGINT ignored, and swarm-run
+    # keeps an ignored SIGINT ignored (as Python does): give the run a terminal's disposition
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _stepping(folder, p, timeout=120):
     """Wait until the run writes its log (the hidden .part file grew once more): it is stepping,
     past the workers' start."""
@@ -283,7 +289,7 @@ def test_swarm_run_processes_2_runs_and_leaves_nothing(fmu_dir, tmp_path):
 def test_ctrl_c_to_the_process_group_stops_the_run_at_a_step_and_the_workers(fmu_dir, tmp_path):
     shm = set(_shm())
     p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=_default_sigint)
     kids = _wait_for_workers(p)
     _stepping(tmp_path, p)                     # the signal at a step, not during the workers' start
     os.killpg(p.pid, signal.SIGINT)            # as a terminal's Ctrl-C: master and workers
