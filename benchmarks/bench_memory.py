@@ -11,7 +11,7 @@ target (<= 150 MB at any t_end). Beside it, per t_end:
 - the network block alone, driven by a loop as the master drives it (push, coordination_rows,
   link_state/link_faults every 1000 steps), its peak traced memory (tracemalloc) -- the part
   that used to grow with t_end (whole-grid tables and history);
-- what runner/sinks.py's SummarySink allocates as the runs make it (keep_series=False: a
+- what runner/summary_sink.py's SummarySink allocates as the runs make it (keep_series=False: a
   block of 4096 steps, the last 10 s for the floors, O(N + pairs) accumulators; counted from
   its arrays, not measured): constant in t_end but for the floor window.
 
@@ -100,9 +100,9 @@ def network_alone(t_end: float, block: int | None = None, traced: bool = True):
 
 
 def summary_sink_mb(t_end: float) -> float:
-    """MB of the per-step arrays runner/sinks.py's SummarySink allocates at this t_end."""
+    """MB of the per-step arrays runner/summary_sink.py's SummarySink allocates at this t_end."""
     sys.path.insert(0, str(ROOT))
-    from runner.sinks import SummarySink
+    from runner.summary_sink import SummarySink
     from swarm_fmu.scenario.loader import load_scenario
     sc = load_scenario(SCENARIO, [f"simulation.t_end={t_end}"])
     sink = SummarySink(sc, keep_series=False)          # as execute() makes it
@@ -126,7 +126,7 @@ def memory(t_ends) -> bool:
             print(f"{t_end:>8} {round(t_end / 0.01):>9} {rss:>12.1f} {wall:>8.1f} {net_mb:>11.1f} {sink:>15.1f}  "
                   f"{'PASS' if passed else 'FAIL'}", flush=True)
     print("network MB: the network block alone, peak traced (tracemalloc); SummarySink MB: its per-step "
-          "arrays at that t_end (runner/sinks.py, online: a block and the accumulators)")
+          "arrays at that t_end (runner/summary_sink.py, online: a block and the accumulators)")
     return ok
 
 

@@ -31,7 +31,7 @@ RING = ROOT / "scenarios" / "ring-64.yaml"
 def one(n, processes, t_end, tmp):
     from swarm_fmu.network.make import make_network
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu_runner import sinks as S
+    from swarm_fmu_runner import sinks as S, summary_sink
     from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
@@ -41,7 +41,7 @@ def one(n, processes, t_end, tmp):
     build = time.perf_counter() - t0
     try:
         rec = open_recorder(sc, Path(tmp) / f"ring{n}-{processes}.mcap", "fmu", plant=plant)   # as swarm-run does
-        sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), S.SummarySink(sc)]
+        sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary_sink.SummarySink(sc)]
         t0 = time.perf_counter()
         run(sc, plant, net, sinks)
         loop = time.perf_counter() - t0

@@ -38,7 +38,7 @@ class _Timed:
 
 def one(n, t_end, tmp, sinks_on=True):
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu_runner import sinks as S
+    from swarm_fmu_runner import sinks as S, summary_sink
     from swarm_fmu.network.make import make_network
     from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
@@ -48,7 +48,7 @@ def one(n, t_end, tmp, sinks_on=True):
     plant, net = make_plant(sc, "fmu"), make_network(sc)
     build = time.perf_counter() - t0
     rec = open_recorder(sc, Path(tmp) / f"ring{n}.mcap", "fmu", plant=plant)   # as swarm-run does (its own process where a core is free)
-    summary = S.SummarySink(sc)
+    summary = summary_sink.SummarySink(sc)
     timed = S.pair_angles_deg = _Timed(_ORIGINAL.setdefault("pairs", S.pair_angles_deg))
     sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary] if sinks_on else []
     t0 = time.perf_counter()

@@ -91,7 +91,8 @@ def logging_share(repeats, tmp, t_end=100.0):
     from swarm_fmu.network.make import make_network
     from swarm_fmu_runner.assemble import make_plant, open_recorder, start_log
     from swarm_fmu_runner.master import run
-    from swarm_fmu_runner.sinks import McapSink, SummarySink
+    from swarm_fmu_runner.sinks import McapSink
+    from swarm_fmu_runner.summary_sink import SummarySink
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
     sim = sc.simulation
 

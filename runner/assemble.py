@@ -25,7 +25,8 @@ from .fmu_error import FmuError
 from .master import Progress, run
 from .signals import Interrupted
 from .plant import Plant
-from .sinks import FLOOR_WINDOW_S, McapSink, SummarySink, floor_measures, selected_pair_names
+from .sinks import McapSink
+from .summary_sink import FLOOR_WINDOW_S, SummarySink, floor_measures, selected_pair_names
 
 
 class DirectEngineRefused(FmuInterfaceError):
@@ -330,7 +331,7 @@ def write_error_message(e: McapWriteError, also: str = "") -> str:
 
 # ---- the reproduction's measures of one run -------------------------------------------------
 
-#: FLOOR_WINDOW_S (runner/sinks.py): the floor is the max error over [t_end - 10 s, t_end]
+#: FLOOR_WINDOW_S (runner/summary_sink.py): the floor is the max error over [t_end - 10 s, t_end]
 
 
 def _measures(acc, c, tolerances, fmax, fmed):

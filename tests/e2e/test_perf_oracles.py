@@ -105,7 +105,8 @@ def test_basilisk_hub_and_the_dynamics_fmu_agree_over_100_s(fmu_dir):
 def test_output_pairs_selects_the_logged_and_tabled_pairs(tmp_path, count, given, want, n_pairs):
     from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu_runner.sinks import McapSink, SummarySink, selected_pair_names
+    from swarm_fmu_runner.sinks import McapSink
+    from swarm_fmu_runner.summary_sink import SummarySink, selected_pair_names
     sets = [f"satellites.generate.count={count}", "simulation.t_end=0.02"]
     sc = load_scenario(ROOT / "scenarios" / "ring-64.yaml", sets + ([f"output.pairs={given}"] if given else []))
     assert sc.output.pairs == want

@@ -73,7 +73,7 @@ def _fake_summary(t, theta):
     paper.yaml's first two satellites (the others at theta = 0), one tolerance, 1 deg."""
     from pathlib import Path
     from swarm_fmu.scenario import load_scenario
-    from swarm_fmu_runner.sinks import SummarySink
+    from swarm_fmu_runner.summary_sink import SummarySink
     paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper.yaml"
     sc = load_scenario(paper, [f"simulation.t_end={float(t[-1])!r}", f"simulation.h={float(t[1] - t[0])!r}",
                                "simulation.tolerances_deg=[1.0]"])
@@ -88,7 +88,7 @@ def _fake_summary(t, theta):
 
 def test_every_caller_applies_the_hold():
     """swarm-run's table (SummarySink.table) and a sweep row (worker.measure) use the default hold."""
-    from swarm_fmu_runner.sinks import SummarySink
+    from swarm_fmu_runner.summary_sink import SummarySink
     from swarm_fmu_runner.sweep.worker import measure
     t = np.arange(1001) * 0.01                                  # a 10 s run
     theta = np.zeros((1001, 2))

@@ -9,7 +9,7 @@ import pytest
 
 from swarm_fmu.analysis import relative_angle_deg, settling_times
 from swarm_fmu.scenario import load_scenario
-from swarm_fmu_runner.sinks import FLOOR_WINDOW_S, SummarySink, _PairwiseSum, floor_measures
+from swarm_fmu_runner.summary_sink import FLOOR_WINDOW_S, SummarySink, _PairwiseSum, floor_measures
 
 from .conftest import PAPER
 

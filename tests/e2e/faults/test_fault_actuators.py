@@ -119,7 +119,7 @@ def run_paper(*overrides):
     from swarm_fmu.network.make import make_network
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
-    from swarm_fmu_runner.sinks import SummarySink
+    from swarm_fmu_runner.summary_sink import SummarySink
     sc = load_scenario(SCENARIOS / "faults-actuator.yaml", overrides=list(overrides))
     plant, summary = make_plant(sc, "direct"), SummarySink(sc)
     run(sc, plant, make_network(sc), [summary])

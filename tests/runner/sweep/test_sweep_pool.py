@@ -6,7 +6,7 @@ from swarm_fmu.network.make import make_network
 from swarm_fmu_runner.fmi import FmuError
 from swarm_fmu_runner.master import run
 from swarm_fmu_runner.plant_fmu import FmuPlant
-from swarm_fmu_runner.sinks import SummarySink
+from swarm_fmu_runner.summary_sink import SummarySink
 from swarm_fmu_runner.sweep.worker import PlantPool, PooledFmuPlant, measure
 from swarm_fmu.analysis import settling_time
 
