@@ -93,15 +93,10 @@ class SatelliteDynamics(SwarmSlave):
         self.omega = self.vec(self.vr_omega0)
         self.shadow_switches = 0
         self.biased = any(self.vec(self.vr_bias))
-        self._publish()
+        self._publish_applied()      # sigma_BN and omega_BN_B are self.sigma, self.omega (Reals views)
 
     def preview(self):
         self.initialize()
-
-    def _publish(self):
-        self.put(self.vr_sigma, self.sigma)
-        self.put(self.vr_omega, self.omega)
-        self._publish_applied()
 
     def _publish_applied(self):
         self.put(self.vr_applied, self.applied(self.t_next))
@@ -131,7 +126,7 @@ class SatelliteDynamics(SwarmSlave):
                      f"step from t={t!r} s (sigma={sig}, omega={om}); the motion diverged", Fmi2Status.discard)
             return False
         self.t_next = t + h
-        self._publish()
+        self._publish_applied()
 
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)

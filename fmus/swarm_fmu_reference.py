@@ -55,7 +55,7 @@ class AttitudeReference(SwarmSlave):
         self.initialize()
 
     def _publish(self, t):
-        self.put(self.vr_sigma, self.sigma)
+        """omega_RN_R and omega_dot_RN_R at t (sigma_RN is self.sigma, a Reals view)."""
         self.put(self.vr_omega, self.motion.omega(t))
         self.put(self.vr_omega_dot, self.motion.omega_dot(t))
 

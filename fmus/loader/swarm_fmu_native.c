@@ -5,7 +5,7 @@
  * otherwise:
  *   swarm_fmu_native_dynamics  SatelliteDynamics.step: core/actuator.py applied(), the constant
  *                              disturbance added, core/rigid_body.py propagate() (derivatives,
- *                              rk4_step, switch_to_shadow), finite(), then _publish();
+ *                              rk4_step, switch_to_shadow), finite(), then _publish_applied();
  *   swarm_fmu_native_reference AttitudeReference.step: core/reference.py propagate() (with
  *                              core/mrp.py G_times and ReferenceMotion.omega), then _publish(t + h);
  *   swarm_fmu_native_controller AttitudeController._evaluate, the law's two stages (its refresh:
