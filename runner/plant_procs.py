@@ -49,6 +49,14 @@ from .procs_policy import (BREAK_EVEN_N, SERIAL_SHARE, ProcessesRefused, auto_pr
                            default_share, refusal, split, usable_cpus)
 
 
+def _send_payloads(payloads):
+    for conn, payload in payloads:
+        try:
+            conn.send_bytes(payload)
+        except OSError:               # the worker is gone: its pipe's EOF says so to _recv
+            pass
+
+
 class WorkerDied(FmuError):
     """A worker process ended in the middle of the run (killed, crashed in an FMU, out of memory)."""
 
@@ -114,26 +122,40 @@ class ProcessPlant:
             return (dataclasses.replace(scenario, satellites=tuple(sats[a:b])),
                     _slice_wiring(wiring, {s.name for s in sats[a:b]}))
         try:
-            # SIGINT blocked while starting: the workers inherit the mask and ignore SIGINT from their
-            # first instruction (a Ctrl-C reaches the whole process group; the master handles it)
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if main else None
-            try:
-                for w, (a, b) in enumerate(self._slices):
-                    lay = layout(b - a)
-                    arr = ctx.RawArray("d", lay[-1])
-                    sc, wi = part(a, b)
-                    mine, theirs = ctx.Pipe()
-                    p = ctx.Process(target=worker_main, args=(w, theirs, arr, dumps_payload((sc, dict(fmu_paths), wi)),
-                                                          os.getpid()), name=f"swarm-fmu-plant-{w + 1}", daemon=True)
+            # SIGINT ignored while a worker is spawned: an ignored signal stays ignored across exec, and
+            # then Python installs no KeyboardInterrupt handler, so the worker ignores a Ctrl-C (which
+            # reaches the whole process group; the master handles it) from its first instruction. A
+            # blocked mask is not enough: multiprocessing's fork_exec clears it in the child. (A
+            # Ctrl-C in the milliseconds of a fork is not seen; one during the rest of the start is.)
+            for w, (a, b) in enumerate(self._slices):
+                lay = layout(b - a)
+                arr = ctx.RawArray("d", lay[-1])
+                mine, theirs = ctx.Pipe()
+                p = ctx.Process(target=worker_main, args=(w, theirs, arr, os.getpid()),
+                                name=f"swarm-fmu-plant-{w + 1}", daemon=True)
+                previous = signal.getsignal(signal.SIGINT) if main else None   # None: not Python's to set
+                if previous is not None:
+                    signal.signal(signal.SIGINT, signal.SIG_IGN)
+                try:
                     p.start()
-                    theirs.close()
-                    self._conns.append(mine)
-                    self._procs.append(p)
-                    self._arrs.append(arr)
-                    self._lay.append(lay)
-            finally:
-                if old is not None:
-                    signal.pthread_sigmask(signal.SIG_SETMASK, old)
+                finally:
+                    if previous is not None:
+                        signal.signal(signal.SIGINT, previous)
+                theirs.close()
+                self._conns.append(mine)
+                self._procs.append(p)
+                self._arrs.append(arr)
+                self._lay.append(lay)
+            # the scenario goes over the worker's own pipe, not in the spawn's pickle: multiprocessing
+            # writes that pickle while it still holds the pipe's read end, so a child that died before
+            # reading a large one (a scenario of many satellites) left this process blocked for ever.
+            # Sent from a thread, while this process builds its own slice; a worker that dies makes
+            # the send fail and its pipe reach EOF, which _recv reports.
+            payloads = []
+            for w, (a, b) in enumerate(self._slices):
+                sc, wi = part(a, b)
+                payloads.append((self._conns[w], dumps_payload((sc, dict(fmu_paths), wi))))
+            threading.Thread(target=_send_payloads, args=(payloads,), daemon=True, name="swarm-fmu-payloads").start()
             if m:                     # meanwhile, this process's own slice
                 self._local = FmuPlant(*part(0, m)[:1], fmu_paths, part(0, m)[1])
             ready = [self._recv(w, b"r", "setup", timeout=start_timeout) for w in range(len(self._slices))]

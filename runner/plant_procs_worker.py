@@ -136,16 +136,18 @@ def _watch(parent: int):
             os._exit(3)
 
 
-def worker_main(index: int, conn, arr, payload: bytes, parent: int):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+def worker_main(index: int, conn, arr, parent: int):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # already ignored since exec; stays so
     if os.getppid() != parent:
         return
     threading.Thread(target=_watch, args=(parent,), daemon=True, name="watch-master").start()
     from .plant_fmu import FmuPlant
     try:
-        # from the master that spawned this process (as multiprocessing's own spawn does with the
-        # arguments); every answer back is JSON
+        try:
+            payload = conn.recv_bytes()     # the first message from the master that spawned us
+        except (EOFError, OSError):
+            return
+        # every answer back is JSON
         scenario, paths, wiring = loads_payload(payload)
         plant = FmuPlant(scenario, paths, wiring)
     except BaseException as e:        # noqa: BLE001 - reported to the master

@@ -302,6 +302,73 @@ def test_ctrl_c_to_the_process_group_stops_the_run_at_a_step_and_the_workers(fmu
     assert set(_shm()) - shm == set()
 
 
+def _spawned(pid):
+    """pid's multiprocessing children (spawn_main in their command line): the workers, not the
+    resource tracker."""
+    out = []
+    for k in _kids(pid, live=True):
+        try:
+            if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes():
+                out.append(k)
+        except OSError:
+            pass
+    return out
+
+
+def test_ctrl_c_while_the_workers_start_is_an_interrupt_not_a_dead_worker(fmu_dir, tmp_path):
+    # the signal reaches the worker while its interpreter starts and imports (before any code of
+    # ours runs in it): found with a Ctrl-C 0.6 s after the start, the worker died of a
+    # KeyboardInterrupt inside numpy's import and the master hung in multiprocessing's write of
+    # the spawn pickle (or ended with exit 1: "could not set up the fmu engine")
+    p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.PIPE, text=True,
+                         start_new_session=True, preexec_fn=_default_sigint)
+    deadline = time.monotonic() + 60
+    while not (kids := _spawned(p.pid)) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.005)
+    assert kids, "no worker started"
+    for k in kids:
+        os.kill(k, signal.SIGINT)              # into the starting worker, then as a terminal does
+    time.sleep(0.3)
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted by SIGINT" in err and "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert _gone(kids)
+
+
+def test_a_worker_killed_while_it_starts_fails_the_start_at_once(fmu_dir, clean):
+    # a scenario large enough that its payload fills a pipe: multiprocessing wrote the spawn pickle
+    # (scenario included) while holding the pipe's read end, so a child killed before reading it
+    # left the master blocked for ever in ProcessPlant(...)
+    import threading
+    from swarm_fmu_fmus.build import ensure_built
+    from swarm_fmu_runner.plant_procs import WorkerDied
+    sc = load_scenario(RING, ["satellites.generate.count=256", "simulation.t_end=0.1"])
+    paths = ensure_built(fmu_dir)
+    got, building = [], threading.Event()
+
+    def build():
+        building.set()
+        try:
+            ProcessPlant(sc, paths, 2).close()
+        except BaseException as e:             # noqa: BLE001 - the test reads it
+            got.append(e)
+    t = threading.Thread(target=build, daemon=True)
+    t.start()
+    building.wait()
+    killed, deadline = [], time.monotonic() + 60
+    while not killed and t.is_alive() and time.monotonic() < deadline:
+        for k in _spawned(os.getpid()):        # the worker, as soon as it exists: its interpreter starts
+            os.kill(k, signal.SIGKILL)
+            killed.append(k)
+        time.sleep(0.001)
+    t.join(60)
+    assert killed, "no worker was seen"
+    assert not t.is_alive(), "ProcessPlant(...) still blocked 60 s after its worker was killed"
+    assert len(got) == 1 and isinstance(got[0], WorkerDied), got
+    assert "signal 9" in str(got[0])
+
+
 def test_workers_do_not_outlive_a_killed_master(fmu_dir, tmp_path):
     p = subprocess.Popen(_ring_cmd(tmp_path, fmu_dir, LONG_RUN), stderr=subprocess.DEVNULL, start_new_session=True)
     kids = _wait_for_workers(p)
