@@ -164,6 +164,14 @@ def run_sweep(scenario, args) -> int:
         def handler(signum, frame):
             raise exc_type()
         return handler
+    from .report import ReportProcess, due
+    report = ReportProcess()        # the parquet table's and the histogram's imports, on a free core
+    local_workers = 0 if session is None or session.cluster is None else workers
+    remote = session is not None and session.cluster is None
+
+    def report_due():
+        if due(len(tasks) - len(summary.rows), local_workers, remote):
+            report.start()
     previous = signal.signal(signal.SIGTERM, raise_(_Terminated))
     previous_int = signal.getsignal(signal.SIGINT)
     progress = None
@@ -178,6 +186,8 @@ def run_sweep(scenario, args) -> int:
             progress.run_done(row)
             if row["status"] != "ok":
                 progress.write(f"run {row['index']}: {row['status']}: {row['error'][:300]}")
+            report_due()
+        report_due()
         if session is not None:
             from .dask import run_on_dask
             progress.write(f"dask: {session.label}" + (f" started in {session.startup:.2f} s" if session.cluster
@@ -215,7 +225,11 @@ def run_sweep(scenario, args) -> int:
             lost = summary.verify()
             for k in lost:
                 print(f"swarm-run: run {k}: {summary.rows[k]['error']}", file=sys.stderr)
-            files = summary.write(final=True)
+            try:
+                files = summary.write(final=True, report=report if code == EXIT_OK else None)
+            finally:
+                if code != EXIT_OK:
+                    report.close()
     wall = time.perf_counter() - t0
     if lost_scheduler is not None:
         print(f"swarm-run: {lost_scheduler} after {len(summary.rows)} of {len(tasks)} runs; the others were not"
@@ -225,7 +239,10 @@ def run_sweep(scenario, args) -> int:
         print(f"swarm-run: sweep interrupted after {len(summary.rows)} of {len(tasks)} runs; "
               f"finished runs kept in {output}, table: {files[0] if files else 'none'}", file=sys.stderr)
         return code
-    plots = summary.histogram()
+    try:
+        plots = summary.histogram()
+    finally:
+        report.close()
     if not args.quiet:
         summary.print_report(wall, files, plots)
     return EXIT_OK if all(r["status"] == "ok" for r in summary.rows.values()) else EXIT_FAILED

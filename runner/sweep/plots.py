@@ -20,7 +20,8 @@ def read_summary(path):
 
 
 def tolerances_of(df) -> list[float]:
-    return [float(m.group(1)) for c in df.columns if (m := SETTLE.match(c))]
+    """The tolerances of a table's settle_<tol>deg columns (a DataFrame, or a dict of columns)."""
+    return [float(m.group(1)) for c in getattr(df, "columns", df) if (m := SETTLE.match(c))]
 
 
 def is_sweep_summary(df) -> bool:
@@ -29,7 +30,8 @@ def is_sweep_summary(df) -> bool:
 
 
 def settling_histogram(summary, png, tolerances=None, title: str = "", bins: int = 20):
-    """Write a histogram PNG of the settling times; `summary` is a DataFrame or a file path.
+    """Write a histogram PNG of the settling times; `summary` is a DataFrame, a dict of columns
+    (``status`` and the ``settle_<tol>deg`` ones, as lists) or a file path.
 
     One panel per tolerance, stacked on one time axis (no overlapping translucent bars), each
     in one opaque colour; its median, range and the count of runs that did not settle are
@@ -40,13 +42,20 @@ def settling_histogram(summary, png, tolerances=None, title: str = "", bins: int
 
     df = read_summary(summary) if isinstance(summary, (str, Path)) else summary
     tolerances = list(tolerances or tolerances_of(df))
-    ok = df[df["status"] == "ok"]
-    n_bad = len(df) - len(ok)
-    series = [(tol, ok[f"settle_{tol:g}deg"].astype(float).to_numpy()) for tol in tolerances]
+    ok = np.asarray(df["status"], dtype=object) == "ok"
+    n_ok = int(ok.sum())
+    n_bad = len(ok) - n_ok
+    series = [(tol, np.asarray(df[f"settle_{tol:g}deg"], dtype=float)[ok]) for tol in tolerances]
     finite = np.concatenate([v[np.isfinite(v)] for _, v in series]) if series else np.array([])
     edges = np.histogram_bin_edges(finite, bins=bins) if finite.size else np.linspace(0, 1, bins + 1)
     n = max(len(series), 1)
-    fig = new_figure(8, 1.2 + 1.9 * n)
+    height = 1.2 + 1.9 * n
+    fig = new_figure(8, height)
+    # fixed margins (inches) instead of the constrained layout: the same room for these labels,
+    # and half the drawing time (the layout measured every text twice: 0.57 of 1.4 s profiled)
+    fig.set_layout_engine(None)
+    fig.subplots_adjust(left=0.8 / 8, right=1 - 0.2 / 8, top=1 - 0.62 / height, bottom=0.55 / height,
+                        hspace=0.5 / ((height - 1.17) / n - 0.5))
     axes = fig.subplots(n, 1, sharex=True, squeeze=False).ravel()
     top = 0
     for k, (ax, (tol, v)) in enumerate(zip(axes, series)):
@@ -64,10 +73,10 @@ def settling_histogram(summary, png, tolerances=None, title: str = "", bins: int
     for ax in axes:
         ax.set_ylim(0, top * 1.15 + 0.5)
     axes[-1].set_xlabel(f"settling time of \u03b8_e and \u03b8_ij, worst over the swarm (s); settled = inside the "
-                        f"tolerance for {HOLD_S:g} s before the end")
+                        f"tolerance for {HOLD_S:g} s before the end", fontsize=9)
     head = f"{title}: " if title else ""
     extra = f" ({n_bad} failed, not counted)" if n_bad else ""
-    fig.suptitle(f"{head}settling times over {len(ok)} runs{extra}")
+    fig.suptitle(f"{head}settling times over {n_ok} runs{extra}")
     Path(png).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
     return Path(png)

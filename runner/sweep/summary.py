@@ -15,14 +15,14 @@ makes every row whose file is missing (or not the size that was written) ``lost`
 """
 from __future__ import annotations
 
-import io
 import json
-import math
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
+from . import table
 from .output import FsspecOutput, LocalOutput
 
 HEAD = ("index", "seed", "status", "error")
@@ -57,6 +57,7 @@ class Summary:
         self.columns = [*HEAD, *grid, *values, *metric_columns(self.tolerances), *TAIL]
 
         self.sizes: dict = {}           #: index -> bytes of its log as written (when known)
+        self._png = None                #: the histogram the report process made (write(final, report))
 
     @property
     def dir(self):
@@ -87,8 +88,8 @@ class Summary:
                 lost.append(k)
         return lost
 
-    def frame(self):
-        import pandas as pd
+    def records(self) -> list[dict]:
+        """The table's rows, in index order, as dicts over (some of) ``columns``."""
         recs = []
         for k in sorted(self.rows):
             p, r = self.plans[k], self.rows[k]
@@ -97,53 +98,92 @@ class Summary:
                    "mcap": Path(r["mcap"]).name if r.get("mcap") else "",
                    "overrides": json.dumps(self.overrides[k])}
             recs.append(rec)
-        return pd.DataFrame(recs, columns=self.columns)
+        return recs
+
+    def frame(self):
+        """The table as a pandas DataFrame (what summary.csv and summary.parquet read back as)."""
+        import pandas as pd
+        return pd.DataFrame(self.records(), columns=self.columns)
+
+    def column(self, name, recs=None) -> list:
+        """One column's values, in index order (None where a row has none)."""
+        return [r.get(name) for r in (self.records() if recs is None else recs)]
 
     def _where(self, name):
         w = self.output.where(name)
         return Path(w) if self.output.url is None else w
 
-    def write(self, final=False) -> list:
+    def write(self, final=False, report=None) -> list:
+        """summary.csv (and, when final and pyarrow is there, summary.parquet), atomically; the
+        bytes pandas would write (sweep.table), without pandas. ``report``: a started
+        sweep.report.ReportProcess makes the Parquet file and the histogram (histogram() then
+        only puts it in place); without one, or if it fails, they are made here."""
         self._written = time.monotonic()
-        df = self.frame()
+        recs = self.records()
         names = [f"{self.name}.csv"]
-        self.output.write_bytes(names[0], df.to_csv(index=False).encode("utf-8"))
+        self.output.write_bytes(names[0], table.to_csv(recs, self.columns))
+        if not final:
+            return [self._where(n) for n in names]
+        made = None
+        if report is not None and report.started:
+            made = report.make(recs, self.columns, self._histogram_args(recs))
+        if made is not None:
+            self._png = made.get("png")
+            if "parquet" in made:
+                names.append(f"{self.name}.parquet")
+                self.output.put_file(made["parquet"], names[1])
+            return [self._where(n) for n in names]
         try:
-            import pyarrow  # noqa: F401
+            data = table.to_parquet(recs, self.columns)
         except ImportError:
             return [self._where(n) for n in names]
-        if final:
-            names.append(f"{self.name}.parquet")
-            buf = io.BytesIO()
-            df.to_parquet(buf, index=False)
-            self.output.write_bytes(names[1], buf.getvalue())
+        names.append(f"{self.name}.parquet")
+        self.output.write_bytes(names[1], data)
         return [self._where(n) for n in names]
+
+    def _png_name(self) -> str:
+        return "settling-times.png" if self.name == "summary" else f"{self.name}-settling-times.png"
+
+    def _histogram_args(self, recs) -> dict | None:
+        """settling_histogram's arguments for the rows ``recs`` (None: no run is ok, no histogram)."""
+        if not any(r["status"] == "ok" for r in recs):
+            return None
+        cols = {c: self.column(c, recs) for c in ("status", *(f"settle_{t:g}deg" for t in self.tolerances))}
+        return {"columns": cols, "name": self._png_name(), "tolerances": list(self.tolerances), "title": self.title}
 
     def histogram(self) -> list:
         if not any(r["status"] == "ok" for r in self.rows.values()):
             return []
+        name = self._png_name()
+        if self._png:                              # made by the report process
+            self.output.put_file(self._png, name)
+            return [self._where(name)]
         from .plots import settling_histogram
-        name = "settling-times.png" if self.name == "summary" else f"{self.name}-settling-times.png"
+        cols = self._histogram_args(self.records())["columns"]
         if self.output.url is None:
-            png = settling_histogram(self.frame(), self.output.root / name, self.tolerances, title=self.title)
+            png = settling_histogram(cols, self.output.root / name, self.tolerances, title=self.title)
             return [png]
         with tempfile.TemporaryDirectory(prefix="swarm_fmu_plot_") as tmp:
-            png = settling_histogram(self.frame(), Path(tmp) / name, self.tolerances, title=self.title)
+            png = settling_histogram(cols, Path(tmp) / name, self.tolerances, title=self.title)
             self.output.put_file(png, name)
         return [self._where(name)]
 
     def print_report(self, wall, files, plots, out=sys.stdout):
-        df = self.frame()
-        counts = df["status"].value_counts().to_dict()
-        print(f"{len(df)} runs in {wall:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items()), file=out)
-        ok = df[df["status"] == "ok"]
+        import numpy as np
+        recs = self.records()
+        counts = Counter(r["status"] for r in recs)      # in order of first appearance, as pandas'
+        counts = dict(sorted(counts.items(), key=lambda kv: -kv[1]))   # value_counts (stable sort)
+        print(f"{len(recs)} runs in {wall:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items()), file=out)
+        ok = [r for r in recs if r["status"] == "ok"]
         for tol in self.tolerances:
-            col = ok[f"settle_{tol:g}deg"].astype(float)
-            fin = col[col.map(math.isfinite)]
-            stats = (f"median {fin.median():.2f} s, 90 % {fin.quantile(0.9):.2f} s, max {fin.max():.2f} s"
+            col = np.array([float(r[f"settle_{tol:g}deg"]) for r in ok], dtype=float)
+            fin = col[np.isfinite(col)]
+            stats = (f"median {np.median(fin):.2f} s, 90 % {np.quantile(fin, 0.9):.2f} s, max {fin.max():.2f} s"
                      if len(fin) else "no run settled")
             print(f"  settle {tol:g} deg: {stats}; not settled: {len(col) - len(fin)} of {len(col)}", file=out)
-        if len(ok):
-            print(f"  final error: median {ok['final_err_deg'].median():.3g} deg, max {ok['final_err_deg'].max():.3g}"
-                  f" deg; peak |u| max {ok['peak_torque'].max():.3g} N m", file=out)
+        if ok:
+            err = np.array([float(r["final_err_deg"]) for r in ok])
+            peak = max(float(r["peak_torque"]) for r in ok)
+            print(f"  final error: median {np.median(err):.3g} deg, max {err.max():.3g}"
+                  f" deg; peak |u| max {peak:.3g} N m", file=out)
         print("table: " + ", ".join(map(str, files)) + (f"; histogram: {plots[0]}" if plots else ""), file=out)
