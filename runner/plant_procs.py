@@ -44,7 +44,8 @@ import threading
 import time
 
 from .fmu_error import FmuError
-from .plant_procs_worker import _NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, worker_main
+from .plant_procs_worker import (_NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, slice_wiring,
+                                 values_slots, worker_main)
 from .procs_policy import (BREAK_EVEN_N, SERIAL_SHARE, ProcessesRefused, auto_processes,  # noqa: F401
                            default_share, refusal, split, usable_cpus)
 
@@ -67,15 +68,6 @@ class WorkerDied(FmuError):
         at = f" at t = {time:.6g} s" if time is not None else ""
         RuntimeError.__init__(self, f"the worker process {worker} holding the FMU instances of {names} died{at}"
                                     f" ({how})")
-
-
-def _slice_wiring(wiring, names: set):
-    """The wiring of some satellites: their components, the swarm-wide ones (the reference, the
-    network) and the connections among those."""
-    keep = {c.name for c in wiring.components if c.satellite is None or c.satellite in names}
-    return dataclasses.replace(
-        wiring, components=tuple(c for c in wiring.components if c.name in keep),
-        connections=tuple(k for k in wiring.connections if k.start_element in keep and k.end_element in keep))
 
 
 class ProcessPlant:
@@ -120,7 +112,7 @@ class ProcessPlant:
 
         def part(a, b):
             return (dataclasses.replace(scenario, satellites=tuple(sats[a:b])),
-                    _slice_wiring(wiring, {s.name for s in sats[a:b]}))
+                    slice_wiring(wiring, {s.name for s in sats[a:b]}))
         try:
             # SIGINT ignored while a worker is spawned: an ignored signal stays ignored across exec, and
             # then Python installs no KeyboardInterrupt handler, so the worker ignores a Ctrl-C (which
@@ -164,6 +156,22 @@ class ProcessPlant:
             self.close()
             raise
         self.sources = self._local.sources if self._local is not None else json.loads(ready[0])
+        self._values_layout()
+
+    # ---- values(): the step's values as one array, as FmuPlant gives them (the sinks' fast path) ----
+    def _values_layout(self):
+        """values() is this process's FmuPlant.values() followed, per worker, by its block's ref,
+        x, s and out ([0, out end) of its layout), as they were at the step: x and s copied at
+        sliding(t), out at actuate (the workers then run ahead and overwrite them)."""
+        local = self._local
+        self.state_slots, self.ref_slots, self.n_values = values_slots(local, self._lay)
+        self.extra_slots = ()
+        self._local_values = local.values() if local is not None else b""
+        self._xs = [bytes(8 * lay[2]) for lay in self._lay]             # ref, x, s of each worker
+        self._outs = [bytes(8 * (lay[3] - lay[2])) for lay in self._lay]
+
+    def values(self) -> bytes:
+        return b"".join([self._local_values, *(a + b for a, b in zip(self._xs, self._outs))])
 
     # ---- messages ---------------------------------------------------------------------------------
     def _recv(self, w: int, want: bytes, stage: str, timeout: float | None = None) -> bytes:
@@ -278,11 +286,12 @@ class ProcessPlant:
         self._ahead, self._t = None, t
         s, x, ref = self._pending
         s, x = list(s), list(x)
-        for arr, (xo, so, oo, _, _), (a, b) in zip(self._arrs, self._lay, self._slices):
+        for w, (arr, (xo, so, oo, _, _), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
             n = b - a
             fx, fs = arr[xo:so], arr[so:oo]
             x += [fx[i:i + _NX] for i in range(0, _NX * n, _NX)]
             s += [fs[i:i + _NS] for i in range(0, _NS * n, _NS)]
+            self._xs[w] = memoryview(arr).cast("B")[:8 * oo].tobytes()
         self.ref = list(ref) if ref is not None else self._arrs[0][:_NR]
         self.x = x
         return s
@@ -305,6 +314,7 @@ class ProcessPlant:
         if local is not None:
             self._local_call(local.actuate, coordination[:self._m])
             out = list(local.out)
+            self._local_values = local.values()
             if ahead:                 # this process's advance and phase A at t_next, while the workers run
                 try:
                     local.advance(t, h)
@@ -316,9 +326,10 @@ class ProcessPlant:
                     except Exception as e:    # noqa: BLE001 - raised by sliding(t_next)
                         self._later = e
         self._gather(b"o", "actuate")
-        for arr, (_, _, oo, ro, _), (a, b) in zip(self._arrs, self._lay, self._slices):
+        for w, (arr, (_, _, oo, ro, _), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
             fo = arr[oo:ro]
             out += [fo[i:i + _NO] for i in range(0, _NO * (b - a), _NO)]
+            self._outs[w] = memoryview(arr).cast("B")[8 * oo:8 * ro].tobytes()
         self.out = out
         if ahead:
             self._ahead, self._expect = t_next, (t, h)

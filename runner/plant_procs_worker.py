@@ -6,6 +6,7 @@ scenario's and the wiring's records and nothing else) and the errors (JSON, work
 from __future__ import annotations
 
 import copyreg
+import dataclasses
 import io
 import json
 import os
@@ -77,6 +78,32 @@ def layout(n: int) -> tuple[int, int, int, int, int]:
     o = s + _NS * n
     r = o + _NO * n
     return x, s, o, r, r + _NC * n
+
+
+def slice_wiring(wiring, names: set):
+    """The wiring of some satellites (a worker's): their components, the swarm-wide ones (the
+    reference, the network) and the connections among those."""
+    keep = {c.name for c in wiring.components if c.satellite is None or c.satellite in names}
+    return dataclasses.replace(
+        wiring, components=tuple(c for c in wiring.components if c.name in keep),
+        connections=tuple(k for k in wiring.connections if k.start_element in keep and k.end_element in keep))
+
+
+def values_slots(local, lays) -> tuple[list, tuple, int]:
+    """ProcessPlant.values()' layout: this process's FmuPlant.values() (``local``, or None),
+    then per worker its block's [0, out end): (state_slots, ref_slots, n_values) as FmuPlant
+    has them (per satellite x, out, s; the reference from this process, else from worker 1)."""
+    base = local.n_values if local is not None else 0
+    state = list(local.state_slots) if local is not None else []
+    ref = tuple(local.ref_slots) if local is not None else tuple(range(base, base + _NR))
+    for xo, so, oo, ro, end in lays:
+        for i in range((end - ro) // _NC):
+            x = range(base + xo + _NX * i, base + xo + _NX * (i + 1))
+            sl = range(base + so + _NS * i, base + so + _NS * (i + 1))
+            out = range(base + oo + _NO * i, base + oo + _NO * (i + 1))
+            state.append((*x, *out, *sl))
+        base += ro
+    return state, ref, base
 
 
 #: exceptions a worker's setup may raise that reach the caller as the first of these it is an

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from swarm_fmu import read_mcap
@@ -73,14 +74,18 @@ class Trace:
     """A sink keeping everything the master sees at every step, as plain lists."""
 
     def __init__(self):
-        self.rows = []
+        self.rows, self.gathered = [], []
 
     def __call__(self, k, t, plant, network, s):
         self.rows.append((k, t, [list(x) for x in plant.x], list(plant.ref), [list(o) for o in plant.out],
                           [list(v) for v in s]))
+        # the sinks' fast path: the step's values as one array, each satellite's x, out, s by its slots
+        v = np.frombuffer(plant.values())
+        assert len(v) == plant.n_values
+        self.gathered.append(([v[list(sl)].tolist() for sl in plant.state_slots], v[list(plant.ref_slots)].tolist()))
 
 
-def _run(sc, out, processes, fmu_dir, master_share=None, sinks=()):
+def _run(sc, out, processes, fmu_dir, master_share=None, sinks=(), gathered=False):
     from swarm_fmu.network.make import make_network
     from swarm_fmu_runner.master import run
     if processes == 1:
@@ -94,7 +99,7 @@ def _run(sc, out, processes, fmu_dir, master_share=None, sinks=()):
             run(sc, plant, make_network(sc), [trace, *sinks])
         finally:
             plant.close()
-        return trace.rows
+        return trace.rows if not gathered else trace.gathered
     return execute(sc, out, "fmu", plant=plant)
 
 
@@ -117,6 +122,18 @@ def test_trajectories_are_bit_identical_to_one_process(fmu_dir, clean, processes
     more = _run(sc, None, processes, fmu_dir, share)
     assert len(one) == len(more) == sc.simulation.n_steps + 1
     assert one == more
+
+
+@pytest.mark.parametrize("processes, share", [(2, None), (3, 0.0)])
+def test_the_values_the_sinks_gather_are_bit_identical_to_one_process(fmu_dir, clean, processes, share):
+    # values() and state_slots: what SummarySink and a log's own process read each step; the
+    # workers run ahead of the sinks, so this holds only if their x, s and out were kept in time
+    sc = load_scenario(RING, ["satellites.generate.count=7", "simulation.t_end=0.2"])
+    one = _run(sc, None, 1, fmu_dir, gathered=True)
+    more = _run(sc, None, processes, fmu_dir, share, gathered=True)
+    assert len(one) == len(more) == sc.simulation.n_steps + 1
+    assert one == more
+    assert one[-1][0][6][:6] != one[0][0][6][:6]                 # sat7's state moved: not a constant
 
 
 def test_actuator_faults_and_their_applied_torque_are_bit_identical(fmu_dir, clean):
