@@ -175,15 +175,17 @@ class Summary:
         counts = dict(sorted(counts.items(), key=lambda kv: -kv[1]))   # value_counts (stable sort)
         print(f"{len(recs)} runs in {wall:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items()), file=out)
         ok = [r for r in recs if r["status"] == "ok"]
+
+        def values(name):             # a value a row lacks is NaN, as in the table
+            return np.array([np.nan if r.get(name) is None else float(r[name]) for r in ok], dtype=float)
         for tol in self.tolerances:
-            col = np.array([float(r[f"settle_{tol:g}deg"]) for r in ok], dtype=float)
+            col = values(f"settle_{tol:g}deg")
             fin = col[np.isfinite(col)]
             stats = (f"median {np.median(fin):.2f} s, 90 % {np.quantile(fin, 0.9):.2f} s, max {fin.max():.2f} s"
                      if len(fin) else "no run settled")
             print(f"  settle {tol:g} deg: {stats}; not settled: {len(col) - len(fin)} of {len(col)}", file=out)
         if ok:
-            err = np.array([float(r["final_err_deg"]) for r in ok])
-            peak = max(float(r["peak_torque"]) for r in ok)
-            print(f"  final error: median {np.median(err):.3g} deg, max {err.max():.3g}"
-                  f" deg; peak |u| max {peak:.3g} N m", file=out)
+            err, peak = values("final_err_deg"), values("peak_torque")
+            print(f"  final error: median {np.nanmedian(err):.3g} deg, max {np.nanmax(err):.3g}"
+                  f" deg; peak |u| max {np.nanmax(peak):.3g} N m", file=out)
         print("table: " + ", ".join(map(str, files)) + (f"; histogram: {plots[0]}" if plots else ""), file=out)

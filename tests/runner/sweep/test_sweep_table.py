@@ -77,6 +77,34 @@ def _summary(out):
     return s
 
 
+def _report_with_pandas(s, wall, files, plots):
+    """Summary.print_report as it was written with pandas (until 2026-12-24): the reference."""
+    df = s.frame()
+    counts = df["status"].value_counts().to_dict()
+    lines = [f"{len(df)} runs in {wall:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items())]
+    ok = df[df["status"] == "ok"]
+    for tol in s.tolerances:
+        col = ok[f"settle_{tol:g}deg"].astype(float)
+        fin = col[col.map(math.isfinite)]
+        stats = (f"median {fin.median():.2f} s, 90 % {fin.quantile(0.9):.2f} s, max {fin.max():.2f} s"
+                 if len(fin) else "no run settled")
+        lines.append(f"  settle {tol:g} deg: {stats}; not settled: {len(col) - len(fin)} of {len(col)}")
+    if len(ok):
+        lines.append(f"  final error: median {ok['final_err_deg'].median():.3g} deg, max "
+                     f"{ok['final_err_deg'].max():.3g} deg; peak |u| max {ok['peak_torque'].max():.3g} N m")
+    lines.append("table: " + ", ".join(map(str, files)) + (f"; histogram: {plots[0]}" if plots else ""))
+    return "\n".join(lines) + "\n"
+
+
+def test_the_printed_report_says_what_it_said_with_pandas(tmp_path):
+    s = _summary(tmp_path)
+    s.add({"index": 3, "status": "failed", "error": "boom"})
+    buf = io.StringIO()
+    s.print_report(12.34, ["a.csv", "a.parquet"], ["h.png"], out=buf)
+    assert buf.getvalue() == _report_with_pandas(s, 12.34, ["a.csv", "a.parquet"], ["h.png"])
+    assert "3 ok, 1 failed" in buf.getvalue() and "not settled: 1 of 3" in buf.getvalue()
+
+
 def test_the_report_process_makes_the_same_files_as_this_process(tmp_path):
     here, there = tmp_path / "here", tmp_path / "there"
     a = _summary(here)
