@@ -147,10 +147,12 @@ class ProcessPlant:
             for w, (a, b) in enumerate(self._slices):
                 sc, wi = part(a, b)
                 payloads.append((self._conns[w], dumps_payload((sc, dict(fmu_paths), wi))))
-            threading.Thread(target=_send_payloads, args=(payloads,), daemon=True, name="swarm-fmu-payloads").start()
+            sender = threading.Thread(target=_send_payloads, args=(payloads,), daemon=True, name="swarm-fmu-payloads")
+            sender.start()
             if m:                     # meanwhile, this process's own slice
                 self._local = FmuPlant(*part(0, m)[:1], fmu_paths, part(0, m)[1])
             ready = [self._recv(w, b"r", "setup", timeout=start_timeout) for w in range(len(self._slices))]
+            sender.join(10)           # done: every worker read its payload (no thread left: the log may fork)
             self._t = 0.0
         except BaseException:
             self.close()
