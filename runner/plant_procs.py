@@ -44,18 +44,10 @@ import threading
 import time
 
 from .fmu_error import FmuError
-from .plant_procs_worker import (_NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, slice_wiring,
-                                 values_slots, worker_main)
+from .plant_procs_worker import (_NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, send_payloads,
+                                 slice_wiring, values_slots, worker_main)
 from .procs_policy import (BREAK_EVEN_N, SERIAL_SHARE, ProcessesRefused, auto_processes,  # noqa: F401
                            default_share, refusal, split, usable_cpus)
-
-
-def _send_payloads(payloads):
-    for conn, payload in payloads:
-        try:
-            conn.send_bytes(payload)
-        except OSError:               # the worker is gone: its pipe's EOF says so to _recv
-            pass
 
 
 class WorkerDied(FmuError):
@@ -147,7 +139,7 @@ class ProcessPlant:
             for w, (a, b) in enumerate(self._slices):
                 sc, wi = part(a, b)
                 payloads.append((self._conns[w], dumps_payload((sc, dict(fmu_paths), wi))))
-            sender = threading.Thread(target=_send_payloads, args=(payloads,), daemon=True, name="swarm-fmu-payloads")
+            sender = threading.Thread(target=send_payloads, args=(payloads,), daemon=True, name="swarm-fmu-payloads")
             sender.start()
             if m:                     # meanwhile, this process's own slice
                 self._local = FmuPlant(*part(0, m)[:1], fmu_paths, part(0, m)[1])

@@ -80,6 +80,16 @@ def layout(n: int) -> tuple[int, int, int, int, int]:
     return x, s, o, r, r + _NC * n
 
 
+def send_payloads(payloads):
+    """The master's side: each (conn, payload) sent, in a thread of its own while it builds its
+    slice; a worker that is gone is said by its pipe's EOF (ProcessPlant._recv)."""
+    for conn, payload in payloads:
+        try:
+            conn.send_bytes(payload)
+        except OSError:
+            pass
+
+
 def slice_wiring(wiring, names: set):
     """The wiring of some satellites (a worker's): their components, the swarm-wide ones (the
     reference, the network) and the connections among those."""
