@@ -30,9 +30,8 @@ class McapSink:
             return
         if self._gathered is None:
             self._gathered = self._gather(plant)
-        if self._gathered:             # one copy of the plant's values crosses: the states there
-            links = LinkColumns(*network.link_byte_columns(*network.link_bytes(k)))   # the tables' bytes
-            self.rec.write_values(round(t * 1e9), plant.values(), None, links)
+        if self._gathered:             # one copy of the plant's values and of the link tables' rows
+            self.rec.write_raw(round(t * 1e9), plant.values(), *network.link_bytes(k))
             return
         links = LinkColumns(*network.link_columns(k))
         xs, flat = plant.x, _STATE_ORDER
@@ -47,7 +46,7 @@ class McapSink:
         """A recorder in a process of its own (BackgroundRecorder.gather) and a plant whose
         values are one array (FmuPlant.values, n_values, state_slots): the recorder is told
         where each step's states are, and gathers them there itself; True if so."""
-        if not (self.rec_pairs and hasattr(self.rec, "write_values") and hasattr(plant, "n_values")):
+        if not (self.rec_pairs and hasattr(self.rec, "write_raw") and hasattr(plant, "n_values")):
             return False
         self.rec.gather(plant.n_values, [_STATE_ORDER(ix) for ix in plant.state_slots], plant.ref_slots[0:6],
                         plant.extra_slots if self.extras else ())

@@ -122,8 +122,8 @@ from swarm_fmu.mcaplog.background import BackgroundRecorder
 from swarm_fmu.scenario.loader import load_scenario
 from swarm_fmu_runner.assemble import execute
 scenario, fmu_dir, out = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3])
-sent, real = [], BackgroundRecorder.write_values
-BackgroundRecorder.write_values = lambda self, *a: sent.append(1) or real(self, *a)
+sent, real = [], BackgroundRecorder.write_raw
+BackgroundRecorder.write_raw = lambda self, *a: sent.append(1) or real(self, *a)
 sc = load_scenario(scenario, ["simulation.t_end=2"])
 logs = {}
 for mode in ("0", "1"):
@@ -136,7 +136,7 @@ print(res.status, len(sent), sc.simulation.n_steps // sc.simulation.log_every + 
 
 @pytest.mark.parametrize("name", ["paper-wheels", "faults-network", "faults-actuator"])
 def test_steps_gathered_in_the_log_process_write_the_in_process_bytes(tmp_path, name, fmu_dir):
-    """The FMU engine's steps cross as one copy of the plant's values (McapSink -> write_values,
+    """The FMU engine's steps cross as one copy of the plant's values (McapSink -> write_raw,
     the states, reference and extras gathered in the log's process): the same bytes as the
     in-process recorder, with extra components (wheels), lost/held links, a stuck actuator.
     In a fresh process: this one may have threads left by other tests (the log then stays here)."""

@@ -27,15 +27,17 @@ import marshal
 import operator
 import os
 import select
+import struct
 from array import array
 from pathlib import Path
 
 from .links import STATE_FLOATS, LinkColumns, check_attachments, check_metadata
-from .log_process import _LEN, ORPHANED, child as _child
+from .log_process import _LEN, ORPHANED, RAW, RAW_HEAD, child as _child
 from .recovery import McapWriteError
 
 __all__ = ["BackgroundRecorder", "ORPHANED"]
 
+_RAW_FRAME = struct.Struct("<I" + RAW_HEAD.format.lstrip("<"))   #: a raw frame's length and head
 PIPE_BYTES = 1 << 20            #: the step pipe's capacity asked for (Linux F_SETPIPE_SZ)
 BATCH_BYTES = 1 << 16           #: frames gathered before one write into the pipe
 
@@ -219,6 +221,28 @@ class BackgroundRecorder:
         self._live()
         self._write("values", t_ns, values, pairs, links)
 
+    def write_raw(self, t_ns, values: bytes, link_floats: bytes, link_flags: bytes):
+        """write_values with the links as Network.link_bytes gives them (delay_s then weight as
+        2L native doubles; active, clamped, lost, held as 4L bytes of 0 or 1) and the pairs
+        measured in the child: the four strings framed as they are, no marshal data built (the
+        McapSink's form, a few us a step)."""
+        if type(values) is not bytes or type(link_floats) is not bytes or type(link_flags) is not bytes:
+            raise TypeError("write_raw: values and links must be bytes")
+        self._live()
+        t = operator.index(t_ns)
+        n = RAW_HEAD.size + len(values) + len(link_floats) + len(link_flags)
+        buf = self._buf
+        buf += _RAW_FRAME.pack(RAW | n, t, len(values), len(link_floats), len(link_flags))
+        buf += values
+        buf += link_floats
+        buf += link_flags
+        if len(buf) >= BATCH_BYTES:
+            self._flush()
+            if self._poll.poll(0):     # just flushed: has the child said something?
+                self._notice()
+        self._steps += 1
+        self._last_t = t
+
     def _live(self):
         if self._closed:
             raise RuntimeError("McapRecorder is closed")
@@ -281,6 +305,8 @@ class BackgroundRecorder:
 
     def _send(self, msg, flush=True):
         frame = marshal.dumps(msg)
+        if len(frame) >= RAW:          # (a length that big would read as a raw frame's)
+            raise ValueError(f"a message of {len(frame)} bytes for the log's process: too large")
         self._buf += _LEN.pack(len(frame))
         self._buf += frame
         if flush or len(self._buf) >= BATCH_BYTES:

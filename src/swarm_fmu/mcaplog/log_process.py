@@ -21,6 +21,10 @@ from .links import STATE_FLOATS, LinkColumns
 from .recovery import McapWriteError
 
 _LEN = struct.Struct("<I")      #: a frame's length, before it
+#: a length with this bit set: a raw step frame (BackgroundRecorder.write_raw), not marshal data
+RAW = 1 << 31
+#: a raw step frame's head: t_ns, then the byte lengths of the values, the link floats, the link flags
+RAW_HEAD = struct.Struct("<qIII")
 _SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: what the child writes as the log's message when the simulating process ended without closing
 ORPHANED = ("the simulating process ended without closing the log (killed or crashed); the log"
@@ -83,11 +87,32 @@ def child(r: int, rw: int, keep):
 
 
 def _frame(inp):
-    """The next message on the pipe, None at its end."""
+    """The next message on the pipe, None at its end (a frame cut short included: the
+    simulating process died writing it). A raw step frame comes as ("raw", t, values, link
+    floats, link flags), its three strings as they were written."""
     head = inp.read(4)
     if len(head) < 4:
         return None
-    return marshal.loads(inp.read(_LEN.unpack(head)[0]))
+    n = _LEN.unpack(head)[0]
+    body = inp.read(n & ~RAW)
+    if len(body) < n & ~RAW:
+        return None
+    if not n & RAW:
+        return marshal.loads(body)
+    t, nv, nf, nb = RAW_HEAD.unpack_from(body)
+    a = RAW_HEAD.size              # (lengths that do not add up: a values or links refused)
+    return "raw", t, body[a:a + nv], body[a + nv:a + nv + nf], body[a + nv + nf:]
+
+
+def _link_columns(f: bytes, b: bytes) -> LinkColumns:
+    """A raw frame's links (Network.link_bytes: delay_s then weight, native doubles; active,
+    clamped, lost, held, bytes of 0 or 1) as the six columns of floats and bools."""
+    n = len(b) // 4
+    if len(f) != 16 * n or len(b) != 4 * n:
+        raise ValueError(f"link bytes of {len(f)} and {len(b)}: not 16 and 4 per link")
+    d = array("d", f).tolist()
+    flags = list(map(bool, b))
+    return LinkColumns(d[:n], d[n:], flags[:n], flags[n:2 * n], flags[2 * n:3 * n], flags[3 * n:])
 
 
 def _serve(inp, rec, say):
@@ -101,13 +126,18 @@ def _serve(inp, rec, say):
                 pass
             return
         kind = msg[0]
-        if kind == "step" or kind == "values":
+        if kind == "step" or kind == "values" or kind == "raw":
             if failed:
                 continue
-            _, t, body, angles, links, columns = msg
-            if columns:
-                links = LinkColumns(*map(_uncolumn, links))
+            if kind == "raw":          # values, and the links as the network's bytes
+                (_, t, body, f, b), angles, links = msg, None, None
+            else:
+                _, t, body, angles, links, columns = msg
+                if columns:
+                    links = LinkColumns(*map(_uncolumn, links))
             try:
+                if links is None:
+                    links = _link_columns(f, b)
                 if kind == "step":
                     states, reference, extras = body
                 elif unpack is None:

@@ -53,13 +53,6 @@ class LinkViews:
         r = self._row(k, "link_bytes")
         return self._log_f[r].tobytes(), self._log_b[r].tobytes()
 
-    @staticmethod
-    def link_byte_columns(f: bytes, b: bytes) -> tuple:
-        """link_bytes' two strings cut into the six columns' bytes, in link_columns' order (the
-        log's McapSink sends these)."""
-        n = len(b) // 4
-        return f[:8 * n], f[8 * n:], b[:n], b[n:2 * n], b[2 * n:3 * n], b[3 * n:]
-
     @property
     def clamp_count(self) -> np.ndarray:
         """int array (L,): on how many grid steps each link's delay (with jitter) was clamped at 0.

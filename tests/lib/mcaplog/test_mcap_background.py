@@ -262,10 +262,20 @@ def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_pat
     for t, v, _, sent in frames:
         bg.write_values(t, struct.pack(f"{size}d", *v), None, sent)
     bg.close()
+    raw = BackgroundRecorder(tmp_path / "c.mcap", sats, links, **kw)   # write_raw: the sink's frames
+    raw.measures_pairs(None)
+    raw.gather(size, layout, ref, extras)
+    for t, v, lc, _ in frames:
+        raw.write_raw(t, struct.pack(f"{size}d", *v), np.array([*lc[0], *lc[1]], dtype=float).tobytes(),
+                      np.array([x for c in lc[2:] for x in c], dtype=bool).tobytes())
+    raw.close()
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
-    assert bg.steps == 150
+    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "c.mcap").read_bytes()
+    assert bg.steps == 150 and raw.steps == 150
     with pytest.raises(RuntimeError, match="closed"):
         bg.write_values(0, b"", None, frames[0][2])
+    with pytest.raises(RuntimeError, match="closed"):
+        raw.write_raw(0, b"", b"", b"")
 
 
 def test_values_before_gather_or_of_the_wrong_size_end_the_log_failed(tmp_path, swarm):
@@ -283,7 +293,27 @@ def test_values_before_gather_or_of_the_wrong_size_end_the_log_failed(tmp_path, 
         assert final == tmp_path / f"{case}.failed.mcap"
         st = read_metadata(final)["swarm_fmu_status"]
         assert st["status"] == "failed" and want in st["message"] and st["steps"] == 2, st
+        raw = BackgroundRecorder(tmp_path / f"{case}-raw.mcap", swarm.SATS, swarm.LINKS)
+        raw.measures_pairs(None)
+        for k in range(2):
+            raw.write_step(*swarm.step(k))
+        if case == "short":          # the values too short
+            raw.gather(n + 6, [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))], range(n, n + 6))
+        raw.write_raw(20_000_000, bytes(8 * 5), bytes(16 * len(swarm.LINKS)), bytes(4 * len(swarm.LINKS)))
+        assert raw.close("ok") == tmp_path / f"{case}-raw.failed.mcap"
+        st = read_metadata(tmp_path / f"{case}-raw.failed.mcap")["swarm_fmu_status"]
+        assert st["status"] == "failed" and want in st["message"] and st["steps"] == 2, st
+    raw = BackgroundRecorder(tmp_path / "links-raw.mcap", swarm.SATS, swarm.LINKS)   # links' bytes cut wrong
+    raw.measures_pairs(None)
+    raw.gather(n + 6, [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))], range(n, n + 6))
+    raw.write_raw(0, bytes(8 * (n + 6)), bytes(16 * len(swarm.LINKS)), bytes(4 * len(swarm.LINKS)))
+    raw.write_raw(10_000_000, bytes(8 * (n + 6)), bytes(16), bytes(5))
+    assert raw.close("ok") == tmp_path / "links-raw.failed.mcap"
+    st = read_metadata(tmp_path / "links-raw.failed.mcap")["swarm_fmu_status"]
+    assert st["status"] == "failed" and "not 16 and 4 per link" in st["message"] and st["steps"] == 1, st
     rec = BackgroundRecorder(tmp_path / "c.mcap", swarm.SATS, swarm.LINKS)
     with pytest.raises(TypeError, match="bytes"):
         rec.write_values(0, [0.0], None, lk)
+    with pytest.raises(TypeError, match="bytes"):
+        rec.write_raw(0, b"", [0.0], b"")
     rec.close()

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from swarm_fmu.network import Network
 from swarm_fmu.network.block import BLOCK_STEPS
 from swarm_fmu.network.faults import LinkFaults
+from swarm_fmu.mcaplog.log_process import _link_columns
 
 BACKENDS = ("python", "numpy")
 H = 0.01
@@ -45,8 +46,7 @@ def drive(net, hist):
         f, b = net.link_bytes(k)         # the same, as the bytes a log in another process takes
         assert np.frombuffer(f, dtype=np.float64).tolist() == cols[0] + cols[1]
         assert list(map(bool, b)) == cols[2] + cols[3] + cols[4] + cols[5] and set(b) <= {0, 1}
-        assert [np.frombuffer(c, dtype=np.float64 if i < 2 else np.uint8).tolist() for i, c in
-                enumerate(net.link_byte_columns(f, b))] == [list(c) for c in cols]
+        assert [list(c) for c in _link_columns(f, b)] == [list(c) for c in cols]   # as the log's process reads them
         out.append((net.coordination_rows(k), *logged))
     return out
 
