@@ -5,7 +5,8 @@
 Runs ``swarm-run scenarios/paper.yaml --engine direct -q --set simulation.log_every=1000`` at
 t_end = 100, 1000, 10^4 s (h = 0.01 s: 10^4 .. 10^6 steps; ``--long`` adds 10^5 s, the 10^7-step
 run, about 25 minutes; ``--1e7`` runs that case alone: N = 4, h = 0.01 s, t_end = 10^5 s,
-log_every 1000, --engine direct; ``--t-end T`` one chosen t_end) and prints the child's peak RSS (``os.wait4``'s rusage) against the
+log_every 1000, --engine direct, without the network-alone column, whose tracemalloc makes it an
+hour more; ``--t-end T`` one chosen t_end) and prints the child's peak RSS (``os.wait4``'s rusage) against the
 target (<= 150 MB at any t_end). Beside it, per t_end:
 
 - the network block alone, driven by a loop as the master drives it (push, coordination_rows,
@@ -111,7 +112,7 @@ def summary_sink_mb(t_end: float) -> float:
     return nbytes / 1e6
 
 
-def memory(t_ends) -> bool:
+def memory(t_ends, network: bool = True) -> bool:
     print(f"paper.yaml, swarm-run --engine direct -q, log_every 1000, h = 0.01 s; target: peak RSS <= {TARGET_MB:.0f} MB")
     print(f"{'t_end s':>8} {'steps':>9} {'peak RSS MB':>12} {'wall s':>8} {'network MB':>11} "
           f"{'SummarySink MB':>15}  result")
@@ -119,7 +120,7 @@ def memory(t_ends) -> bool:
     with tempfile.TemporaryDirectory() as tmp:
         for t_end in t_ends:
             rss, wall, rc = run_peak_rss(t_end, Path(tmp) / f"paper-{t_end}.mcap")
-            net_mb = network_alone(t_end)[0]
+            net_mb = network_alone(t_end)[0] if network else float("nan")
             sink = summary_sink_mb(t_end)
             passed = rc == 0 and rss <= TARGET_MB
             ok &= passed
@@ -147,7 +148,7 @@ if __name__ == "__main__":
     if "--blocks" in sys.argv:
         ok = blocks()
     elif "--1e7" in sys.argv:              # the 10^7-step run alone (about 25 minutes)
-        ok = memory((100_000,))
+        ok = memory((100_000,), network=False)
     elif "--t-end" in sys.argv:
         ok = memory((float(sys.argv[sys.argv.index("--t-end") + 1]),))
     else:
