@@ -1,9 +1,9 @@
 """The sweep's closing work, summary.parquet and the histogram PNG, in a process of its own that
 is started while the last runs still go.
 
-That work is mostly imports: pyarrow (which imports pandas on its first array) and matplotlib,
-about 1.5 s on this project's 2-core machine, after which the Parquet table and the PNG take
-some 0.5 s. Made in the sweep's own process, all of it came after the last run. The report
+That work is mostly imports: pyarrow and matplotlib, about 1.0 s on this project's 2-core
+machine (1.45 s while pyarrow also imported pandas: _NoPandas), after which the Parquet table
+and the PNG take some 0.5 s. Made in the sweep's own process, all of it came after the last run. The report
 process does the imports when a core is free (once fewer runs are left than there are workers,
 or with the last serial run), and waits for the final table: then only the writing is left.
 
@@ -92,12 +92,25 @@ def due(remaining: int, workers: int, remote: bool) -> bool:
     return workers == 0 or remote or remaining < workers
 
 
+class _NoPandas:
+    """A finder that says pandas is not installed. pyarrow imports pandas on its first array
+    (0.3-0.4 s here) only to ask whether the values are pandas objects; the table's are lists,
+    and the Parquet file carries no pandas metadata (sweep.table): the same bytes without it
+    (tests/runner/sweep/test_sweep_table.py). Installed in the report process only."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ModuleNotFoundError(f"No module named {name!r} (not needed here)", name=name)
+        return None
+
+
 def _warm():
-    """The imports that cost: pyarrow with its pandas shim, matplotlib's figure and Agg canvas."""
+    """The imports that cost: pyarrow (without pandas: _NoPandas), matplotlib's figure and Agg canvas."""
+    sys.meta_path.insert(0, _NoPandas())
     try:
         import pyarrow as pa
         import pyarrow.parquet  # noqa: F401
-        pa.array([0.0])                     # pyarrow imports pandas here, on its first array
+        pa.array([0.0])                     # the first array, where pyarrow looks for pandas
     except ImportError:
         pass
     from swarm_fmu import plots  # noqa: F401
