@@ -159,7 +159,7 @@ def paper_inputs(t_end=20.0):
             # the classic form (vectors, per-link tuples) that the baseline below takes too
             states = [(st[0:3], st[3:6], st[6:9], st[9:12], st[12], st[13:16], st[16:19], st[19:22])
                       for st in states]
-            got.append((states, ref, list(pairs), list(zip(*(c.tolist() for c in lk[:4])))))
+            got.append((states, ref, list(pairs), list(zip(*(list(c) for c in lk[:4])))))
     run(sc, make_plant(sc, "direct"), make_network(sc),
         [McapSink(Capture(), sc.simulation.log_every, sc.simulation.n_steps)])
     return sats, links, got
