@@ -145,15 +145,21 @@ DIES = textwrap.dedent(r"""
     for k in range(int(sys.argv[3])):
         rec.write_step(*step(k))
     rec._flush()
+    cut = {"whole": 0, "raw": 1 << 31, "marshal": 0}[sys.argv[4]] | 1000
+    if sys.argv[4] != "whole":     # killed half-way through writing a frame
+        os.write(rec._w, cut.to_bytes(4, "little") + bytes(10))
     print(rec._pid, flush=True)
     os.kill(os.getpid(), signal.SIGKILL)
 """)
 
 
-def test_the_simulating_process_killed_the_child_finishes_the_log(tmp_path):
+@pytest.mark.parametrize("cut", ["whole", "raw", "marshal"])
+def test_the_simulating_process_killed_the_child_finishes_the_log(tmp_path, cut):
+    """Killed between frames, or in the middle of a raw or a marshal frame: the child finishes
+    the log with every whole step it received."""
     here = os.path.dirname(__file__)
     path = tmp_path / "run.mcap"
-    p = subprocess.run([sys.executable, "-c", DIES, str(path), here, "500"], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-c", DIES, str(path), here, "500", cut], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == -signal.SIGKILL, p.stderr
     child = int(p.stdout.strip())
