@@ -239,10 +239,7 @@ class BackgroundRecorder:
         buf += link_flags
         if len(buf) >= BATCH_BYTES:
             self._flush()
-            if self._poll.poll(0):     # just flushed: has the child said something?
-                self._notice()
-        self._steps += 1
-        self._last_t = t
+        self._sent(t)
 
     def _live(self):
         if self._closed:
@@ -259,6 +256,10 @@ class BackgroundRecorder:
             links = [(float(lk[0]), float(lk[1]), *map(bool, lk[2:])) for lk in links]
         self._send((kind, operator.index(t_ns), body, None if pairs is None else _plain(pairs, float),
                     links, columns), flush=False)
+        self._sent(t_ns)
+
+    def _sent(self, t_ns):
+        """A step is queued (and flushed with its batch, if that is full)."""
         if not self._buf and self._poll.poll(0):   # just flushed: has the child said something?
             self._notice()
         self._steps += 1

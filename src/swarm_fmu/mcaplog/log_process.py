@@ -110,9 +110,8 @@ def _link_columns(f: bytes, b: bytes) -> LinkColumns:
     n = len(b) // 4
     if len(f) != 16 * n or len(b) != 4 * n:
         raise ValueError(f"link bytes of {len(f)} and {len(b)}: not 16 and 4 per link")
-    d = array("d", f).tolist()
-    flags = list(map(bool, b))
-    return LinkColumns(d[:n], d[n:], flags[:n], flags[n:2 * n], flags[2 * n:3 * n], flags[3 * n:])
+    cols = [("d", f[:8 * n]), ("d", f[8 * n:])] + [("B", b[k * n:(k + 1) * n]) for k in range(4)]
+    return LinkColumns(*map(_uncolumn, cols))
 
 
 def _serve(inp, rec, say):
