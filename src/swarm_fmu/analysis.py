@@ -60,6 +60,45 @@ def pair_angles_deg(sigmas, pairs=None) -> list[float]:
     return [math.degrees(principal_angle(relative(sigmas[j], sigmas[i]))) for i, j in pairs]
 
 
+def pair_angles_deg_of(sigmas, i, j) -> np.ndarray:
+    """pair_angles_deg's floats, bit for bit, for the pairs (i[k], j[k]) of ``sigmas`` (n, 3),
+    all pairs at once: core.mrp.relative then principal_angle, the same operations in the same
+    order on every component (IEEE arithmetic and sqrt: exact), math.atan for the arctangent
+    (numpy's may differ in the last bit), and a pair that relative() takes through the shadow
+    set (|den| < 1e-9) computed by pair_angles_deg itself. Faster than pair_angles_deg from
+    some 50 pairs on (numpy's cost per call)."""
+    r, b = sigmas[i], sigmas[j]                 # relative(s_BN = sigma_j, s_RN = sigma_i)
+    with np.errstate(all="ignore"):
+        rr, bb = r * r, b * b
+        nr = rr[:, 0] + rr[:, 1] + rr[:, 2]
+        nb = bb[:, 0] + bb[:, 1] + bb[:, 2]
+        rb = r * b
+        den = 1.0 + nr * nb + 2.0 * (rb[:, 0] + rb[:, 1] + rb[:, 2])
+        # x_k = (cr b_k - cb r_k + 2 (b_k+1 r_k+2 - b_k+2 r_k+1)) / den, k = 1, 2, 3 (cyclic)
+        x = (1.0 - nr)[:, None] * b - (1.0 - nb)[:, None] * r
+        x += 2.0 * (b[:, _NEXT] * r[:, _AFTER] - b[:, _AFTER] * r[:, _NEXT])
+        x /= den[:, None]
+        xx = x * x
+        n = xx[:, 0] + xx[:, 1] + xx[:, 2]
+        flip = n > 1.0                          # relative()'s short set: -x / n
+        if flip.any():
+            x = np.where(flip[:, None], -x / n[:, None], x)
+            xx = x * x
+        m = np.sqrt(xx[:, 0] + xx[:, 1] + xx[:, 2])
+        np.divide(1.0, m, out=m, where=m > 1.0)
+    out = np.fromiter(map(math.atan, m.tolist()), float, len(m))
+    out *= 4.0
+    out *= _DEGREES
+    for k in np.flatnonzero(np.abs(den) < 1e-9).tolist():
+        out[k] = pair_angles_deg(sigmas.tolist(), [(int(i[k]), int(j[k]))])[0]
+    return out
+
+
+_NEXT, _AFTER = [1, 2, 0], [2, 0, 1]
+#: math.degrees' factor (CPython: x * (180.0 / pi))
+_DEGREES = 180.0 / math.pi
+
+
 def pair_names(names) -> list[str]:
     return [f"{a}-{b}" for i, a in enumerate(names) for b in names[i + 1:]]
 

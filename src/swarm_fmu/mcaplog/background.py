@@ -7,9 +7,8 @@ McapRecorder and answers whether that worked, so a log that cannot be created fa
 once, as it would in process. Then every ``write_step`` is one marshalled frame down a pipe
 (the child's McapRecorder does the rest, /pairs included: ``measures_pairs``), and ``close``
 waits for the child to finish the file. A plant whose values are one array (the FMU engine's)
-sends each step as one copy of it instead (``gather`` once, then ``write_values``, or
-``write_raw`` with the links as the network's table rows): the child gathers the states, the
-reference and the extras there. The bytes are the in-process recorder's: the same McapRecorder
+sends each step as one copy of it instead (``gather`` once, then ``write_raw`` with the links
+as the network's table rows): the child's McapRecorder gathers the step there. The bytes are the in-process recorder's: the same McapRecorder
 gets the same values, in the same order.
 
 What crosses: frames from this process to its own child, as ``marshal`` data of plain types
@@ -207,26 +206,18 @@ class BackgroundRecorder:
                                    _plain(extras, float)), pairs, links)
 
     def gather(self, size: int, states, reference, extras=()):
-        """Declare where write_values' values are: ``size`` doubles; per satellite the indexes of
-        its flat state's 22 floats (write_step's flat order), the 6 of sigma_RN and omega_RN_R,
-        the extras'. The child gathers a step from the values there: one copy of the values
-        crosses instead of a step's floats made plain one by one here."""
+        """McapRecorder.gather, in the child: where write_raw's values are (``size`` doubles;
+        per satellite the indexes of its flat state's 22 floats, in write_step's flat order; the
+        6 of sigma_RN and omega_RN_R; the extras'). One copy of the values crosses per step
+        instead of a step's floats made plain one by one here."""
         self._send(("gather", int(size), [tuple(map(operator.index, ix)) for ix in states],
                     tuple(map(operator.index, reference)), tuple(map(operator.index, extras))))
 
-    def write_values(self, t_ns, values: bytes, pairs, links):
-        """write_step with the states, the reference and the extras gathered in the child from
-        ``values`` (native doubles, in the layout given to gather())."""
-        if type(values) is not bytes:
-            raise TypeError("write_values: values must be bytes")
-        self._live()
-        self._write("values", t_ns, values, pairs, links)
-
     def write_raw(self, t_ns, values: bytes, link_floats: bytes, link_flags: bytes):
-        """write_values with the links as Network.link_bytes gives them (delay_s then weight as
-        2L native doubles; active, clamped, lost, held as 4L bytes of 0 or 1) and the pairs
-        measured in the child: the four strings framed as they are, no marshal data built (the
-        McapSink's form, a few us a step)."""
+        """McapRecorder.write_raw, in the child (the values where gather() said; the links as
+        Network.link_bytes gives them: delay_s then weight as 2L native doubles; active,
+        clamped, lost, held as 4L bytes of 0 or 1; the pairs measured): the four strings framed
+        as they are, no marshal data built (the McapSink's form, a few us a step)."""
         if type(values) is not bytes or type(link_floats) is not bytes or type(link_flags) is not bytes:
             raise TypeError("write_raw: values and links must be bytes")
         self._live()

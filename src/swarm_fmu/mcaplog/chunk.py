@@ -18,8 +18,9 @@ import struct
 import sys
 import zlib
 from array import array
-from itertools import accumulate, chain, repeat
+from itertools import accumulate, chain, groupby, repeat
 
+import numpy as np
 import zstandard
 from mcap.records import Chunk, ChunkIndex, MessageIndex
 from mcap.writer import IndexType
@@ -27,31 +28,56 @@ from mcap.writer import IndexType
 _HEADER = struct.Struct("<BQHIQQ")        # opcode, record length, channel, sequence, log, publish time
 _MESSAGE = 0x05
 _MESSAGE_INDEX = 0x07
-_INDEX_HEADER = struct.Struct("<BQHI")    # opcode, record length, channel, records' byte length
+_CHUNK_INDEX = 0x08
+_CHUNK_INDEX_HEAD = struct.Struct("<BQQQQQI")   # opcode, length; start, end, offset, length; offsets' bytes
+_CHUNK_INDEX_TAIL = struct.Struct("<QI")        # message index length, compression's length
+_Q, _Q2 = struct.Struct("<Q"), struct.Struct("<QQ")
 _FIELDS = ("chunk_builder", "statistics", "record_builder", "stream", "chunk_indices", "index_types",
            "enable_crcs", "flush")
 
 
 class _Index(MessageIndex):
-    """A channel's MessageIndex: its records (log time, offset) taken from the chunk's steps
-    when it is written (the messages at ``positions`` of every step), packed by array slicing."""
+    """A channel's MessageIndex: its records (log time, offset) are the open chunk's steps'
+    (the messages at ``positions`` of every step); OpenChunk._finish writes every channel's at
+    once (_write_indexes), this write() one alone."""
 
     def __init__(self, channel_id, chunk, positions):
         super().__init__(channel_id=channel_id, records=[])
         self.chunk, self.positions = chunk, positions
 
     def write(self, stream):
-        ts, offs, per_step = self.chunk.times(), self.chunk.offsets, self.chunk.per_step
-        pos, steps = self.positions, len(ts)
-        k = len(pos)
-        recs = array("Q", bytes(16 * k * steps))      # (t, offset) pairs, step by step
-        for j, p in enumerate(pos):
-            recs[2 * j::2 * k] = ts
-            recs[2 * j + 1::2 * k] = offs[p::per_step]
-        if sys.byteorder != "little":                  # pragma: no cover
-            recs.byteswap()
-        n = k * steps
-        stream.write(_INDEX_HEADER.pack(_MESSAGE_INDEX, 6 + 16 * n, self.channel_id, 16 * n) + recs.tobytes())
+        stream.write(_indexes(self.chunk._steps, [(self.channel_id,)], [self.positions]))
+
+
+def _indexes(steps, cids, positions) -> bytes:
+    """The MessageIndex records of channels (``cids``) that each have ``len(positions[0])``
+    messages in every step of ``steps``, at those positions: as Writer.flush writes them, one
+    after the other, built with numpy at once."""
+    ts, per_step, k = steps.times(), steps.per_step, len(positions[0])
+    n = len(ts) * k
+    rec = np.empty(len(cids), np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("bytes", "<u4"),
+                                        ("r", "<u8", (n, 2))]))          # packed: 15 + 16 n bytes each
+    rec["op"], rec["len"], rec["ch"], rec["bytes"] = _MESSAGE_INDEX, 6 + 16 * n, cids, 16 * n
+    offs = np.frombuffer(steps.offsets, np.uint64).reshape(len(ts), per_step)
+    r = rec["r"]                                           # (channels, steps x k, 2): step by step
+    r[:, :, 0] = np.repeat(np.frombuffer(ts, np.uint64), k)
+    r[:, :, 1] = offs[:, np.asarray(positions)].transpose(1, 0, 2).reshape(len(cids), n)
+    return rec.tobytes()
+
+
+class _ChunkIndex(ChunkIndex):
+    """mcap's ChunkIndex with its message index offsets packed at once (the same bytes)."""
+
+    def write(self, stream):
+        offsets = self.message_index_offsets
+        head = _CHUNK_INDEX_HEAD.pack(_CHUNK_INDEX, 0, self.message_start_time, self.message_end_time,
+                                      self.chunk_start_offset, self.chunk_length, 10 * len(offsets))
+        body = struct.pack(f"<{'HQ' * len(offsets)}", *chain.from_iterable(offsets.items()))
+        comp = self.compression.encode()
+        tail = _CHUNK_INDEX_TAIL.pack(self.message_index_length, len(comp)) + comp + \
+            _Q2.pack(self.compressed_size, self.uncompressed_size)
+        n = len(head) - 9 + len(body) + len(tail)
+        stream.write(head[:1] + _Q.pack(n) + head[9:] + body + tail)
 
 
 class _Steps:
@@ -97,6 +123,10 @@ class OpenChunk:
         self._positions = {}                           # channel -> its positions in a step
         for k, cid in enumerate(channels):
             self._positions.setdefault(cid, []).append(k)
+        # the chunk's MessageIndex per channel, in the order add_message creates them; runs of
+        # channels with as many messages a step, each run's records written at once
+        self._indices = {cid: _Index(cid, self, pos) for cid, pos in self._positions.items()}
+        self._runs = [list(run) for _, run in groupby(self._positions.items(), key=lambda kv: len(kv[1]))]
         self._per_channel = [(cid, len(p)) for cid, p in self._positions.items()]
         self._opcodes = (_MESSAGE,) * len(channels)
         self._pieces, self._steps, self._size = [], _Steps(len(channels)), 0
@@ -107,8 +137,7 @@ class OpenChunk:
         indices = b.message_indices
         if not indices:                                # a new chunk (or the builder was reset)
             self._pieces, self._steps, self._size = [], _Steps(n), 0
-            for cid, pos in self._positions.items():   # in the order add_message creates them
-                indices[cid] = _Index(cid, self._steps, pos)
+            indices.update(self._indices)
         self._take_records()
         lens = list(map(len, datas))
         heads = map(_HEADER.pack, self._opcodes, map((22).__add__, lens), self.channels,
@@ -159,16 +188,20 @@ class OpenChunk:
             write_out()
             start = stream.tell()
             chunk.write(records)
-            index = ChunkIndex(message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
+            index = _ChunkIndex(message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
                                chunk_start_offset=start, chunk_length=records.count, message_index_offsets={},
                                message_index_length=0, compression="zstd", compressed_size=len(packed),
                                uncompressed_size=len(data))
             write_out()
             at = stream.tell()
             if self._message_indexes:
-                for cid, idx in b.message_indices.items():
-                    index.message_index_offsets[cid] = at + records.count
-                    idx.write(records)
+                offsets = index.message_index_offsets
+                for run in self._runs:
+                    data = _indexes(self._steps, [cid for cid, _ in run], [pos for _, pos in run])
+                    size = len(data) // len(run)
+                    base = at + records.count
+                    offsets.update((cid, base + size * i) for i, (cid, _) in enumerate(run))
+                    records.write(data)
             index.message_index_length = records.count
             write_out()
             self._chunk_indices.append(index)

@@ -1,7 +1,7 @@
 """The log's own process (what BackgroundRecorder forks): it imports the MCAP writer, makes the
-McapRecorder when told to, writes every step it is sent (gathering a plant's values where
-``gather`` said, computing /pairs where ``measures_pairs`` asked), and finishes the log when
-told to or when the pipe ends (the simulating process gone: ``<stem>.failed.mcap``, ORPHANED).
+McapRecorder when told to, hands it every message it is sent (a step, a raw step of a plant's
+values, ``measures_pairs``, ``gather``), and finishes the log when told to or when the pipe
+ends (the simulating process gone: ``<stem>.failed.mcap``, ORPHANED).
 
 It reads ``marshal`` frames of plain values from its parent and answers in JSON lines; it never
 returns into the caller's code and leaves by ``os._exit``. The parent's side: background.py.
@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import json
 import marshal
-import operator
 import os
 import signal
 import struct
 from array import array
 
-from ..analysis import pair_angles_deg
-from .links import STATE_FLOATS, LinkColumns
+from .links import LinkColumns
 from .recovery import McapWriteError
 
 _LEN = struct.Struct("<I")      #: a frame's length, before it
@@ -104,18 +102,8 @@ def _frame(inp):
     return "raw", t, body[a:a + nv], body[a + nv:a + nv + nf], body[a + nv + nf:]
 
 
-def _link_columns(f: bytes, b: bytes) -> LinkColumns:
-    """A raw frame's links (Network.link_bytes: delay_s then weight, native doubles; active,
-    clamped, lost, held, bytes of 0 or 1) as the six columns of floats and bools."""
-    n = len(b) // 4
-    if len(f) != 16 * n or len(b) != 4 * n:
-        raise ValueError(f"link bytes of {len(f)} and {len(b)}: not 16 and 4 per link")
-    cols = [("d", f[:8 * n]), ("d", f[8 * n:])] + [("B", b[k * n:(k + 1) * n]) for k in range(4)]
-    return LinkColumns(*map(_uncolumn, cols))
-
-
 def _serve(inp, rec, say):
-    pairs, failed, refused, unpack, gets, gather_rest = None, False, None, None, None, None
+    failed, refused = False, None
     while True:
         msg = _frame(inp)
         if msg is None:                # the simulating process is gone without closing
@@ -125,40 +113,7 @@ def _serve(inp, rec, say):
                 pass
             return
         kind = msg[0]
-        if kind == "step" or kind == "values" or kind == "raw":
-            if failed:
-                continue
-            if kind == "raw":          # values, and the links as the network's bytes
-                (_, t, body, f, b), angles, links = msg, None, None
-            else:
-                _, t, body, angles, links, columns = msg
-                if columns:
-                    links = LinkColumns(*map(_uncolumn, links))
-            try:
-                if links is None:
-                    links = _link_columns(f, b)
-                if kind == "step":
-                    states, reference, extras = body
-                elif unpack is None:
-                    raise ValueError("write_values before gather")
-                else:                  # write_values: the step gathered from the values
-                    v = unpack(body)
-                    states, (reference, extras) = [g(v) for g in gets], gather_rest(v)
-                if angles is None:
-                    angles = pair_angles_deg([st[0:3] if len(st) == STATE_FLOATS else st[0] for st in states],
-                                             pairs)
-                rec.write_step(t, states, reference, angles, links, extras)
-            except McapWriteError as e:
-                failed = True
-                say(notice=_error_fields(e))
-            except Exception as e:     # noqa: BLE001 - a bad step: said, and the log ends failed at close
-                failed, refused = True, f"write_step refused the step at t_ns = {t}: {e!r}"
-                say(notice={"bug": refused})
-        elif kind == "pairs":
-            pairs = msg[1]
-        elif kind == "gather":
-            unpack, gets, gather_rest = _gatherers(*msg[1:])
-        elif kind == "close":
+        if kind == "close":
             _, status, message = msg
             if refused is not None:    # a step is missing: the log is not "ok", whatever the run says
                 status, message = "failed", f"{message}; {refused}" if message else refused
@@ -169,13 +124,29 @@ def _serve(inp, rec, say):
             except ValueError as e:
                 say(value_error=str(e))
             return
-
-
-def _gatherers(size, states, reference, extras):
-    """(unpack the values, per satellite its state's getter, the (reference, extras) getter)."""
-    ref = (reference[0:3], reference[3:6])
-    return (struct.Struct(f"{size}d").unpack, [operator.itemgetter(*ix) for ix in states],
-            lambda v: ([[v[i] for i in ix] for ix in ref], [v[i] for i in extras]))
+        if failed:
+            continue
+        t = None
+        try:
+            if kind == "raw":          # the step gathered from the plant's values, the links as bytes
+                _, t, values, f, b = msg
+                rec.write_raw(t, values, f, b)
+            elif kind == "step":
+                _, t, (states, reference, extras), angles, links, columns = msg
+                if columns:
+                    links = LinkColumns(*map(_uncolumn, links))
+                rec.write_step(t, states, reference, angles, links, extras)
+            elif kind == "pairs":
+                rec.measures_pairs(msg[1])
+            elif kind == "gather":
+                rec.gather(*msg[1:])
+        except McapWriteError as e:
+            failed = True
+            say(notice=_error_fields(e))
+        except Exception as e:         # noqa: BLE001 - a bad step: said, and the log ends failed at close
+            at = f"the step at t_ns = {t}" if t is not None else f"its {kind!r} message"
+            failed, refused = True, f"the log refused {at}: {e!r}"
+            say(notice={"bug": refused})
 
 
 def _open_fds():

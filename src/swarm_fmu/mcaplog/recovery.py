@@ -199,16 +199,27 @@ def snapshot(w):
     mcap version keeps it elsewhere (then a write error leaves the log unfinished)."""
     try:
         return ({n: len(getattr(w, f"_Writer__{n}")) for n in _LISTS},
-                copy.deepcopy(w._Writer__statistics), w._Writer__data_section_crc)
+                _copy_statistics(w._Writer__statistics), w._Writer__data_section_crc)
     except AttributeError:       # pragma: no cover - another mcap version
         return None
+
+
+def _copy_statistics(stats):
+    """A copy of mcap's Statistics that shares nothing mutable with it: its fields are ints and
+    a dict of ints (channel_message_counts), so a copy of each container is a deep copy (at a
+    tenth of copy.deepcopy's cost: it is taken at every chunk's end)."""
+    out = copy.copy(stats)
+    for name, value in vars(stats).items():
+        if isinstance(value, (dict, list)):
+            setattr(out, name, copy.copy(value))
+    return out
 
 
 def restore(w, state):
     lengths, stats, crc = state
     for n, k in lengths.items():
         del getattr(w, f"_Writer__{n}")[k:]
-    w._Writer__statistics = copy.deepcopy(stats)
+    w._Writer__statistics = _copy_statistics(stats)
     w._Writer__data_section_crc = crc
     w._Writer__record_builder.end()          # drop whatever was being written
     if w._Writer__chunk_builder is not None:

@@ -2,16 +2,18 @@
 
 Speed: a step's values are turned into JSON text by one orjson.dumps of them all (exact: the
 shortest text that reads back as the same float; nan and inf as null), and rendered with one
-pre-built %-template covering all of the step's messages (one line each); the messages go into
-the open chunk as a list of pieces, joined and compressed (zstd level 1) once when the chunk
-ends (chunk.py). benchmarks/bench_mcap.py measures each choice against its alternatives.
+pre-built %-template covering all of the step's messages (one line each: template.py); the
+messages go into the open chunk as a list of pieces, joined and compressed (zstd level 1) once
+when the chunk ends (chunk.py). A plant whose values are one array hands a step over as that
+array's bytes and the network's link bytes (``gather`` once, then ``write_raw``: gathered.py),
+the same bytes in the log. benchmarks/bench_mcap.py measures each choice against its
+alternatives.
 
 Atomic output: messages go to a hidden ``.<name>.<random>.part`` file next to ``path``; close()
 finishes the MCAP and renames it onto ``path`` (status "ok") or onto ``<stem>.failed.mcap`` /
 ``<stem>.interrupted.mcap`` (never touching ``path``). Write errors (disk full, I/O error, a
 folder made read-only or immutable) and the .part files killed runs leave: recovery.py.
 """
-import json
 import operator
 import os
 from pathlib import Path
@@ -21,9 +23,11 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
 from .. import __version__
 from . import chunk, recovery
-from . import schemas as S
 from .links import STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata  # noqa: F401 (LinkColumns: the API)
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
+from ..analysis import pair_angles_deg
+from .gathered import StepGather
+from .template import register
 from .tf import layout
 from .values import step_values
 
@@ -33,34 +37,6 @@ STATUSES = ("ok", "failed", "interrupted")
 METADATA_NAME = "swarm_fmu"
 STATUS_METADATA_NAME = "swarm_fmu_status"
 
-
-
-def _vec3(name: str) -> dict:
-    return {"type": "array", "items": {"type": ["number", "null"]}, "minItems": 3, "maxItems": 3,
-            "description": name}
-
-
-def _numf(name: str) -> dict:
-    return {"type": ["number", "null"], "description": name}
-
-
-def _jstr(text: str) -> str:
-    """A JSON string literal, escaped for use inside a %-template."""
-    return json.dumps(text).replace("%", "%%")
-
-
-def _state_template() -> str:
-    vec = "[%s,%s,%s]"
-    return ('{"sigma_BN":' + vec + ',"omega_BN_B":' + vec + ',"sigma_BR":' + vec
-            + ',"omega_BR_B":' + vec + ',"theta_err_deg":%s,"torque_cmd_B":' + vec
-            + ',"torque_B":' + vec + ',"s":' + vec + '}')
-
-
-def _tf_template(child: str, xyz) -> str:
-    x, y, z = (repr(float(v)) for v in xyz)
-    return ('{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":"world","child_frame_id":'
-            + _jstr(child) + ',"translation":{"x":' + x + ',"y":' + y + ',"z":' + z
-            + '},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}')
 
 
 def _check_names(satellites, links):
@@ -129,6 +105,8 @@ class McapRecorder:
         self._final = None
         self._steps = 0
         self._last_t = None
+        self._pair_index = None  #: measures_pairs' (i, j), or None: write_step is given the pairs
+        self._gathered = None    #: gather's StepGather, or None
 
         self._error = None       #: the McapWriteError that stopped writing, if any
         #: (part's offset, steps, last t, Writer state) after the last complete chunk
@@ -170,41 +148,8 @@ class McapRecorder:
         self._append, self._finish_chunk = self._chunk.append, self._chunk.finish
 
     def _register(self):
-        w = self._writer
-        enc, msg = S.SCHEMA_ENCODING, S.MESSAGE_ENCODING
-        sid_state = w.register_schema(S.STATE_SCHEMA_NAME, enc, S.encode(S.STATE_SCHEMA))
-        sid_ref = w.register_schema(S.REFERENCE_SCHEMA_NAME, enc, S.encode(S.REFERENCE_SCHEMA))
-        sid_pairs = w.register_schema(S.PAIRS_SCHEMA_NAME, enc, S.encode(S.pairs_schema(self._pair_names)))
-        sid_link = w.register_schema(S.LINK_SCHEMA_NAME, enc, S.encode(S.LINK_SCHEMA))
-        sid_tf = w.register_schema(S.TF_SCHEMA_NAME, enc, S.encode(S.TF_SCHEMA))
-
-        cids, parts = [], []
-        for name in self._satellites:
-            cids.append(w.register_channel(f"/sat/{name}/state", msg, sid_state))
-            parts.append(_state_template())
-        cids.append(w.register_channel("/reference", msg, sid_ref))
-        parts.append('{"sigma_RN":[%s,%s,%s],"omega_RN_R":[%s,%s,%s]}')
-        cids.append(w.register_channel("/pairs", msg, sid_pairs))
-        parts.append('{"theta_ij_deg":{' + ",".join(_jstr(p) + ":%s" for p in self._pair_names) + "}}")
-        for a, b in self._links:
-            cids.append(w.register_channel(f"/link/{a}/{b}", msg, sid_link))
-            parts.append('{"delay_s":%s,"weight":%s,"active":%s,"clamped":%s,"lost":%s,"held":%s}')
-        tf_cid = w.register_channel("/tf", msg, sid_tf)
-        xyz = layout(self._n, self._spacing)
-        for name, pos in zip(self._satellites, xyz):
-            cids.append(tf_cid)
-            parts.append(_tf_template(name, pos))
-        cids.append(tf_cid)
-        parts.append(_tf_template("reference", (0.0, 0.0, 0.0)))
-        for topic, fields in self._components:   # extra components (e.g. /sat/sat1/wheels)
-            props = {b: (_vec3 if n == 3 else _numf)(b) for b, n in fields}
-            sid = w.register_schema(f"swarm_fmu.Component{topic.replace('/', '.')}", enc,
-                                    S.encode({"title": topic, "type": "object", "properties": props}))
-            cids.append(w.register_channel(topic, msg, sid))
-            parts.append("{" + ",".join(_jstr(b) + ":" + ("[" + ",".join(["%s"] * n) + "]" if n > 1 else "%s")
-                                        for b, n in fields) + "}")
-        # One template for the whole step, every value a %s; JSON text never holds a raw newline.
-        self._template = "\n".join(parts).encode()
+        cids, self._template = register(self._writer, self._satellites, self._links, self._pair_names,
+                                        self._components, layout(self._n, self._spacing))
         self._overhead = 30 * len(cids)       # a Message record's header (mcap's ChunkBuilder.count)
         self._sigma_offsets = tuple(range(0, STATE_FLOATS * self._n + 1, STATE_FLOATS))  # sigma_BN, then sigma_RN
         self._cids = tuple(cids)
@@ -251,21 +196,66 @@ class McapRecorder:
             omega_BR_B [rad/s], theta_err_deg [deg], torque_cmd_B [N m], torque_B [N m], s),
             each vector 3 floats; or those 22 floats flat, in that order.
         :param reference: (sigma_RN, omega_RN_R [rad/s]).
-        :param pairs: theta_ij_deg [deg] per pair, aligned with ``pair_names``.
+        :param pairs: theta_ij_deg [deg] per pair, aligned with ``pair_names``; None after
+            :meth:`measures_pairs`: computed here from the states' sigma_BN.
         :param links: per link (aligned with ``links``): (delay_s [s], weight, active, clamped)
             or (delay_s, weight, active, clamped, lost, held); lost and held default to false.
             Or :class:`LinkColumns`: the six as columns (sequences or numpy arrays) over the links.
         """
+        t = self._check_time(t_ns)
+        if pairs is None:
+            if self._pair_index is None:
+                raise ValueError("write_step: pairs=None before measures_pairs")
+            pairs = pair_angles_deg([st[0:3] if len(st) == STATE_FLOATS else st[0] for st in states],
+                                    self._pair_index)
+        values = self._values(t, states, reference, pairs, links, extras)
+        # every value as JSON text at once (orjson: the shortest text that reads back as the same
+        # float, nan and inf as null), one per %s of the step's template
+        self._add(t, self._template % tuple(_dumps(values)[1:-1].split(b",")))
+
+    def measures_pairs(self, pairs):
+        """From now on write_step may pass ``pairs=None`` and write_raw measures them: theta_ij
+        from the states' sigma_BN (analysis.pair_angles_deg) over ``pairs``, the (i, j) indexes
+        of pair_names' pairs in their order (None: every pair)."""
+        n, sats = self._n, self._satellites
+        want = ([(i, j) for i in range(n) for j in range(i + 1, n)] if pairs is None
+                else [tuple(map(operator.index, p)) for p in pairs])
+        if [f"{sats[i]}-{sats[j]}" if 0 <= i < j < n else None for i, j in want] != list(self._pair_names):
+            raise ValueError(f"measures_pairs: not the (i, j) of the {len(self._pair_names)} pairs /pairs carries")
+        self._pair_index = want
+        if self._gathered is not None:
+            self.gather(*self._gathered.args)
+
+    def gather(self, size: int, states, reference, extras=()):
+        """Declare where write_raw's values are: ``size`` doubles; per satellite the indexes of
+        its flat state's 22 floats (write_step's flat order), the 6 of sigma_RN and omega_RN_R,
+        the extras' (gathered.StepGather). Raises ValueError for indexes that do not fit."""
+        self._gathered = StepGather(size, states, reference, extras, self._n, len(self._links), self._n_extra,
+                                    self._pair_index)
+
+    def write_raw(self, t_ns, values: bytes, link_floats: bytes, link_flags: bytes):
+        """write_step, the step gathered from ``values`` (native doubles, where gather() said),
+        the links as Network.link_bytes gives them (delay_s then weight as 2L native doubles;
+        active, clamped, lost, held as 4L bytes of 0 or 1), the pairs measured: the same bytes,
+        with no Python loop over the satellites or the links (gathered.py)."""
+        if type(values) is not bytes or type(link_floats) is not bytes or type(link_flags) is not bytes:
+            raise TypeError("write_raw: values and links must be bytes")
+        t = self._check_time(t_ns)
+        if self._gathered is None or self._pair_index is None:
+            raise ValueError("write_raw before gather" if self._gathered is None else "write_raw before measures_pairs")
+        self._add(t, self._template % self._gathered.texts(t, values, link_floats, link_flags))
+
+    def _check_time(self, t_ns) -> int:
         if self._closed:
             raise RuntimeError("McapRecorder is closed")
         t = operator.index(t_ns)
         if t < 0 or (self._last_t is not None and t < self._last_t):
             raise ValueError(f"t_ns={t}: must be >= 0 and non-decreasing (last {self._last_t})")
-        values = self._values(t, states, reference, pairs, links, extras)
-        # every value as JSON text at once (orjson: the shortest text that reads back as the same
-        # float, nan and inf as null), one per %s of the step's template
-        data = self._template % tuple(_dumps(values)[1:-1].split(b","))
+        return t
 
+    def _add(self, t, data):
+        """A step's messages (its template rendered: one line each) into the open chunk; the
+        chunk ended when it is full."""
         if self._error is not None:
             raise self._error
         self._append(t, data.split(b"\n"), self._steps & 0xFFFFFFFF)

@@ -229,13 +229,30 @@ def test_numpy_scalars_and_ints_make_the_same_bytes(tmp_path, swarm):
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
 
 
-def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_path):
-    """write_values: the states, the reference and the extras gathered in the child from one
-    bytes copy of a plant's values (gather's layout: any order, slots shared and scattered),
-    links as lists (sent as arrays' bytes), as numpy columns and as the columns' native bytes
-    (the sink's form: Network.link_bytes), NaN and -0.0 included: the bytes McapRecorder writes
-    from the same values given one by one."""
+
+def _raw_frames(rng, size, perm, steps=150):
+    """Raw frames (t, values, link floats, link flags) of a 3-satellite plant whose values lie
+    at ``perm`` (any order, scattered), NaN and -0.0 included; and the same steps as
+    write_step's arguments (LinkColumns)."""
     import struct
+    out = []
+    for k in range(steps):
+        v = (rng.random(size) * 0.6 - 0.3).tolist()
+        v[perm[0]], v[perm[1]] = float("nan"), -0.0
+        lost = [k % 7 == 0, False, k % 3 == 0]
+        cols = ([0.1 * k, 0.2, 0.0], [1.0, 0.5, 0.0], [True, False, k % 2 == 0], [False, True, False], lost,
+                [False, k % 5 == 0, False])
+        raw = (struct.pack(f"{size}d", *v), np.array([*cols[0], *cols[1]], dtype=float).tobytes(),
+               np.array([x for c in cols[2:] for x in c], dtype=bool).tobytes())
+        out.append((k * 10_000_000, v, LinkColumns(*cols), raw))
+    return out
+
+
+def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_path):
+    """write_raw: the step gathered in the child from one bytes copy of a plant's values
+    (gather's layout: any order, slots shared and scattered) and the links' native bytes (the
+    sink's form: Network.link_bytes), NaN and -0.0 included: the bytes McapRecorder writes from
+    the same values given one by one to write_step."""
     sats, links = ("a", "b", "c"), (("a", "b"), ("b", "c"), ("c", "a"))
     comps = [("/sat/a/wheels", (("h_B", 3), ("power", 1)))]
     rng = np.random.default_rng(11)
@@ -243,62 +260,28 @@ def test_steps_gathered_in_the_child_from_the_values_make_the_same_bytes(tmp_pat
     perm = rng.permutation(size)
     layout = [perm[22 * i:22 * (i + 1)].tolist() for i in range(3)]
     ref, extras = perm[66:72].tolist(), [int(perm[72]), int(perm[3]), 5, int(perm[89])]
-    frames = []
-    for k in range(150):
-        v = (rng.random(size) * 0.6 - 0.3).tolist()
-        v[perm[0]], v[perm[1]] = float("nan"), -0.0
-        lost = [k % 7 == 0, False, k % 3 == 0]
-        cols = ([0.1 * k, 0.2, 0.0], [1.0, 0.5, 0.0], [True, False, k % 2 == 0], [False, True, False], lost,
-                [False, k % 5 == 0, False])
-        if k % 2:
-            cols = tuple(np.array(c) for c in cols)
-        lc = LinkColumns(*cols)
-        sent = (LinkColumns(*(np.array(c, dtype=float if i < 2 else bool).tobytes() for i, c in enumerate(cols)))
-                if k % 3 == 2 else lc)       # the sink's form: the columns' native bytes
-        frames.append((k * 10_000_000, v, lc, sent))
+    frames = _raw_frames(rng, size, perm)
     kw = dict(components=comps)
     with McapRecorder(tmp_path / "a.mcap", sats, links, **kw) as rec:
         for t, v, lc, _ in frames:
             states = [tuple(v[i] for i in ix) for ix in layout]
             rec.write_step(t, states, ([v[i] for i in ref[:3]], [v[i] for i in ref[3:]]),
                            pair_angles_deg([s[0:3] for s in states]), lc, [v[i] for i in extras])
-    bg = BackgroundRecorder(tmp_path / "b.mcap", sats, links, **kw)
-    bg.measures_pairs(None)
-    bg.gather(size, layout, ref, extras)
-    for t, v, _, sent in frames:
-        bg.write_values(t, struct.pack(f"{size}d", *v), None, sent)
-    bg.close()
-    raw = BackgroundRecorder(tmp_path / "c.mcap", sats, links, **kw)   # write_raw: the sink's frames
+    raw = BackgroundRecorder(tmp_path / "c.mcap", sats, links, **kw)
     raw.measures_pairs(None)
     raw.gather(size, layout, ref, extras)
-    for t, v, lc, _ in frames:
-        raw.write_raw(t, struct.pack(f"{size}d", *v), np.array([*lc[0], *lc[1]], dtype=float).tobytes(),
-                      np.array([x for c in lc[2:] for x in c], dtype=bool).tobytes())
+    for t, _, _, frame in frames:
+        raw.write_raw(t, *frame)
     raw.close()
-    assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "c.mcap").read_bytes()
-    assert bg.steps == 150 and raw.steps == 150
-    with pytest.raises(RuntimeError, match="closed"):
-        bg.write_values(0, b"", None, frames[0][2])
+    assert raw.steps == 150
     with pytest.raises(RuntimeError, match="closed"):
         raw.write_raw(0, b"", b"", b"")
 
 
 def test_values_before_gather_or_of_the_wrong_size_end_the_log_failed(tmp_path, swarm):
-    lk = swarm.step(0)[4]
-    for case, want in (("no-gather", "write_values before gather"), ("short", "unpack requires")):
-        rec = BackgroundRecorder(tmp_path / f"{case}.mcap", swarm.SATS, swarm.LINKS)
-        rec.measures_pairs(None)
-        for k in range(2):
-            rec.write_step(*swarm.step(k))
-        if case == "short":
-            n = 22 * len(swarm.SATS)
-            rec.gather(n + 6, [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))], range(n, n + 6))
-        rec.write_values(20_000_000, bytes(8 * 5), None, lk)
-        final = rec.close("ok")
-        assert final == tmp_path / f"{case}.failed.mcap"
-        st = read_metadata(final)["swarm_fmu_status"]
-        assert st["status"] == "failed" and want in st["message"] and st["steps"] == 2, st
+    n = 22 * len(swarm.SATS)
+    for case, want in (("no-gather", "write_raw before gather"), ("short", "not the 72 doubles gather declared")):
         raw = BackgroundRecorder(tmp_path / f"{case}-raw.mcap", swarm.SATS, swarm.LINKS)
         raw.measures_pairs(None)
         for k in range(2):
@@ -317,9 +300,15 @@ def test_values_before_gather_or_of_the_wrong_size_end_the_log_failed(tmp_path, 
     assert raw.close("ok") == tmp_path / "links-raw.failed.mcap"
     st = read_metadata(tmp_path / "links-raw.failed.mcap")["swarm_fmu_status"]
     assert st["status"] == "failed" and "not 16 and 4 per link" in st["message"] and st["steps"] == 1, st
+    raw = BackgroundRecorder(tmp_path / "gather-raw.mcap", swarm.SATS, swarm.LINKS)  # a gather that cannot fit
+    raw.measures_pairs(None)
+    raw.write_step(*swarm.step(0))
+    raw.gather(n, [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))], range(n, n + 6))
+    raw.write_raw(10_000_000, bytes(8 * n), bytes(16 * len(swarm.LINKS)), bytes(4 * len(swarm.LINKS)))
+    assert raw.close("ok") == tmp_path / "gather-raw.failed.mcap"
+    st = read_metadata(tmp_path / "gather-raw.failed.mcap")["swarm_fmu_status"]
+    assert st["status"] == "failed" and "'gather' message" in st["message"] and st["steps"] == 1, st
     rec = BackgroundRecorder(tmp_path / "c.mcap", swarm.SATS, swarm.LINKS)
-    with pytest.raises(TypeError, match="bytes"):
-        rec.write_values(0, [0.0], None, lk)
     with pytest.raises(TypeError, match="bytes"):
         rec.write_raw(0, b"", [0.0], b"")
     rec.close()

@@ -15,7 +15,6 @@ from hypothesis import strategies as st
 from swarm_fmu.network import Network
 from swarm_fmu.network.block import BLOCK_STEPS
 from swarm_fmu.network.faults import LinkFaults
-from swarm_fmu.mcaplog.log_process import _link_columns
 
 BACKENDS = ("python", "numpy")
 H = 0.01
@@ -43,10 +42,9 @@ def drive(net, hist):
         assert [list(c) for c in cols] == logged
         assert [type(v) for c in cols[:2] for v in c] == [float] * (2 * net.n_links)
         assert [type(v) for c in cols[2:] for v in c] == [bool] * (4 * net.n_links)
-        f, b = net.link_bytes(k)         # the same, as the bytes a log in another process takes
+        f, b = net.link_bytes(k)         # the same, as the bytes McapRecorder.write_raw takes
         assert np.frombuffer(f, dtype=np.float64).tolist() == cols[0] + cols[1]
         assert list(map(bool, b)) == cols[2] + cols[3] + cols[4] + cols[5] and set(b) <= {0, 1}
-        assert [list(c) for c in _link_columns(f, b)] == [list(c) for c in cols]   # as the log's process reads them
         out.append((net.coordination_rows(k), *logged))
     return out
 
