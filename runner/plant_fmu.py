@@ -183,6 +183,9 @@ class FmuPlant:
         comp = {(c.satellite, c.role): c.name for c, _ in by_name.values()}
         self._ref_get = _getter([slot[("reference", v)] for v in REF_OUT])
         self._x_get, self._s_get, self._out_get, coord = [], [], [], []
+        #: per satellite (scenario order) the slots of its x, s, out and coordination row [K, S1,
+        #: S2, S3, Phi] in the values' array (plant_procs' workers copy through them)
+        self.slot_rows = rows = {"x": [], "s": [], "out": [], "coord": []}
         #: per satellite the slots of its x, out and s, concatenated (values(): the log's process
         #: gathers a step's states from the values' bytes there)
         self.state_slots = []
@@ -200,6 +203,8 @@ class FmuPlant:
             ks = sorted((k for k in wiring.connections if k.start_element == "network" and k.end_element == ctl),
                         key=lambda k: _COORD_ORDER.index(k.end_connector))
             coord.append([slot[(k.start_element, k.start_connector)] for k in ks])
+            for key, ix in (("x", x), ("s", sl), ("out", out), ("coord", coord[-1])):
+                rows[key].append(ix)
         # a receiver's row [K, S1, S2, S3, Phi] goes in as one slice when its slots are in a row
         self._coord_rng = [(ix[0], ix[-1] + 1) if ix == list(range(ix[0], ix[0] + len(ix))) else ix
                            for ix in coord]
@@ -244,12 +249,17 @@ class FmuPlant:
     # ---- the three calls --------------------------------------------------------------------------
     def sliding(self, t):
         """Plant and reference outputs at t into the controllers; returns every s_i(t)."""
+        self.run_phase_a()
+        buf = self._buf
+        return [g(buf) for g in self._s_get]
+
+    def run_phase_a(self):
+        """sliding() without building its result: every s_i(t) is then in the values' array
+        (``slot_rows["s"]``)."""
         self._xs = self._outs = None                  # this step's views, built at the first read
         for op in self._phase_a:
             if st := op():                            # copies return None, FMI calls 0 when ok
                 self._failed(op, st)
-        buf = self._buf
-        return [g(buf) for g in self._s_get]
 
     def actuate(self, coordination):
         """Per-receiver [K, S1, S2, S3, Phi] into the controllers, their torque into the plants.
@@ -257,13 +267,17 @@ class FmuPlant:
         out[i][TORQUE] is the torque the dynamics applies (after an actuator fault, or what an
         extra component such as the reaction wheels hands it), not the controller's."""
         buf = self._buf
-        self._outs = None
         for rng, row in zip(self._coord_rng, coordination):
             if type(rng) is tuple:
                 buf[rng[0]:rng[1]] = row
             else:
                 for i, x in zip(rng, row):
                     buf[i] = x
+        self.run_phase_b()
+
+    def run_phase_b(self):
+        """actuate() with the coordination rows already in the values' array (``slot_rows["coord"]``)."""
+        self._outs = None
         for op in self._phase_b:
             if st := op():
                 self._failed(op, st)

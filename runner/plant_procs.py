@@ -43,8 +43,10 @@ import signal
 import threading
 import time
 
+import numpy as np
+
 from .fmu_error import FmuError
-from .plant_procs_worker import (_NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, send_payloads,
+from .plant_procs_worker import (_NC, _NO, _NR, _NS, _NX, _STEP, _TIME, dumps_payload, layout, read_error, send_payloads,
                                  slice_wiring, values_slots, worker_main)
 from .procs_policy import (BREAK_EVEN_N, SERIAL_SHARE, ProcessesRefused, auto_processes,  # noqa: F401
                            default_share, refusal, split, usable_cpus)
@@ -91,14 +93,16 @@ class ProcessPlant:
         self._m = m
         self._names = [f"{sats[a].name}..{sats[b - 1].name}" if b - a > 1 else sats[a].name for a, b in self._slices]
         self._local = None
-        self._conns, self._procs, self._arrs, self._lay = [], [], [], []
+        self._conns, self._procs, self._arrs, self._lay, self._blocks = [], [], [], [], []
         self._closed, self._broken = False, None
         self._ahead = None            # the t at which the workers run (or ran) phase A ahead of sliding(t)
         self._expect = None           # the (t, h) of the advance they do ahead
-        self._pending = ([], [], None)  # this process's s, x, ref at the next sliding(t)
+        self._pending = ([], None)  # this process's s, x, ref at the next sliding(t)
         self._later = self._adv_error = None   # errors met ahead, for the call that raises them
         self._t = None
-        self.x = self.ref = self.out = None
+        self._x = self._out = self._at_a = None
+        self._sliding = False                 # sliding() was called: x and ref are there
+        self._outs_ready = False
         atexit.register(self.close)
         main = threading.current_thread() is threading.main_thread()
 
@@ -130,6 +134,7 @@ class ProcessPlant:
                 self._procs.append(p)
                 self._arrs.append(arr)
                 self._lay.append(lay)
+                self._blocks.append(np.frombuffer(arr))     # the same memory, as float64
             # the scenario goes over the worker's own pipe, not in the spawn's pickle: multiprocessing
             # writes that pickle while it still holds the pipe's read end, so a child that died before
             # reading a large one (a scenario of many satellites) left this process blocked for ever.
@@ -161,6 +166,10 @@ class ProcessPlant:
         self.state_slots, self.ref_slots, self.n_values = values_slots(local, self._lay)
         self.extra_slots = ()
         self._local_values = local.values() if local is not None else b""
+        #: this process's x and out slots in its values (plant.x, .out: read from its values as
+        #: they were at phase A and after actuate)
+        self._local_x, self._local_out = (np.array([i for ix in local.slot_rows[k] for i in ix] if local else [],
+                                                   dtype=np.intp) for k in ("x", "out"))
         self._xs = [bytes(8 * lay[2]) for lay in self._lay]             # ref, x, s of each worker
         self._outs = [bytes(8 * (lay[3] - lay[2])) for lay in self._lay]
 
@@ -252,9 +261,11 @@ class ProcessPlant:
     # phase A while the sinks log step k; advance() collects them. Each error is raised by the
     # call that raises it in one process, the first in satellite order first.
     def _local_a(self, t):
+        """This process's phase A at t: its s (returned by sliding) and its values then (where
+        x and ref are read if a sink asks: by then this process's slice has run ahead)."""
         local = self._local
-        s = list(local.sliding(t))
-        return s, local.x, local.ref
+        s = local.sliding(t)
+        return s, local.values()
 
     def sliding(self, t):
         self._check()
@@ -263,7 +274,7 @@ class ProcessPlant:
         if self._ahead is None:       # the first step, or not the master's loop order
             self._send_all(b"A" + _TIME.pack(t))
             local_error = None
-            self._pending = ([], [], None)
+            self._pending = ([], None)
             if self._local is not None:
                 try:
                     self._pending = self._local_a(t)
@@ -278,17 +289,43 @@ class ProcessPlant:
         elif self._later is not None:
             raise self._fail(self._later)
         self._ahead, self._t = None, t
-        s, x, ref = self._pending
-        s, x = list(s), list(x)
-        for w, (arr, (xo, so, oo, _, _), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
-            n = b - a
-            fx, fs = arr[xo:so], arr[so:oo]
-            x += [fx[i:i + _NX] for i in range(0, _NX * n, _NX)]
-            s += [fs[i:i + _NS] for i in range(0, _NS * n, _NS)]
-            self._xs[w] = memoryview(arr).cast("B")[:8 * oo].tobytes()
-        self.ref = list(ref) if ref is not None else self._arrs[0][:_NR]
-        self.x = x
+        s, self._at_a = self._pending
+        s = list(s)
+        for w, (blk, (xo, so, oo, _, _)) in enumerate(zip(self._blocks, self._lay)):
+            s += blk[so:oo].reshape(-1, _NS).tolist()
+            self._xs[w] = blk[:oo].tobytes()          # ref, x, s as they are now (the workers run ahead)
+        self._x, self._sliding = None, True
         return s
+
+    # the views the sinks read (plant.x, .ref, .out), made from this step's copies when one asks
+    @property
+    def x(self):
+        if self._x is None and self._sliding:
+            x = []
+            if self._local is not None:
+                x = np.frombuffer(self._at_a)[self._local_x].reshape(-1, _NX).tolist()
+            for b, (xo, so, _, _, _) in zip(self._xs, self._lay):
+                x += np.frombuffer(b)[xo:so].reshape(-1, _NX).tolist()
+            self._x = x
+        return self._x
+
+    @property
+    def ref(self):
+        if not self._sliding:
+            return None
+        if self._local is not None:
+            return np.frombuffer(self._at_a)[list(self._local.ref_slots)].tolist()
+        return np.frombuffer(self._xs[0])[:_NR].tolist()
+
+    @property
+    def out(self):
+        if self._out is None and self._outs_ready:
+            out = (np.frombuffer(self._local_values)[self._local_out].reshape(-1, _NO).tolist()
+                   if self._local is not None else [])
+            for b in self._outs:
+                out += np.frombuffer(b).reshape(-1, _NO).tolist()
+            self._out = out
+        return self._out
 
     def actuate(self, coordination):
         self._check()
@@ -297,17 +334,17 @@ class ProcessPlant:
         ahead = k * h == t and k < self._n
         t_next = (k + 1) * h if ahead else 0.0
         msg = b"B" + _STEP.pack(t, h, t_next, ahead)
-        for w, (arr, (_, _, _, ro, end), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
-            arr[ro:end] = [v for row in coordination[a:b] for v in row]
+        for w, (blk, (_, _, _, ro, end), (a, b)) in enumerate(zip(self._blocks, self._lay, self._slices)):
+            blk[ro:end].reshape(-1, _NC)[:] = coordination[a:b]
             try:
                 self._conns[w].send_bytes(msg)
             except OSError:
                 raise self._fail(self._died(w)) from None
-        local, out = self._local, []
+        local = self._local
         self._later = self._adv_error = None
+        self._out, self._outs_ready = None, False
         if local is not None:
             self._local_call(local.actuate, coordination[:self._m])
-            out = list(local.out)
             self._local_values = local.values()
             if ahead:                 # this process's advance and phase A at t_next, while the workers run
                 try:
@@ -320,15 +357,13 @@ class ProcessPlant:
                     except Exception as e:    # noqa: BLE001 - raised by sliding(t_next)
                         self._later = e
         self._gather(b"o", "actuate")
-        for w, (arr, (_, _, oo, ro, _), (a, b)) in enumerate(zip(self._arrs, self._lay, self._slices)):
-            fo = arr[oo:ro]
-            out += [fo[i:i + _NO] for i in range(0, _NO * (b - a), _NO)]
-            self._outs[w] = memoryview(arr).cast("B")[8 * oo:8 * ro].tobytes()
-        self.out = out
+        for w, (blk, (_, _, oo, ro, _)) in enumerate(zip(self._blocks, self._lay)):
+            self._outs[w] = blk[oo:ro].tobytes()
+        self._outs_ready = True
         if ahead:
             self._ahead, self._expect = t_next, (t, h)
             if local is None:
-                self._pending = ([], [], None)
+                self._pending = ([], None)
 
     def extras(self) -> list[float]:
         return []

@@ -17,6 +17,8 @@ import threading
 import time
 import types
 
+import numpy as np
+
 from swarm_fmu.wiring import COORD, CTL_OUT, DYN_OUT, REF_OUT, SLIDING
 from swarm_fmu.wiring.check import FmuInterfaceError
 
@@ -173,12 +175,28 @@ def _watch(parent: int):
             os._exit(3)
 
 
+def _views(plant, arr, lay):
+    """The worker's block and its plant's values' array as numpy views, and the slots a step's
+    values cross through (FmuPlant.slot_rows): ref, x, s into block[:out] in one take; out the
+    same; the coordination rows out of the block in one indexed assignment. No per-satellite
+    Python work, the same float64 values."""
+    _, _, oo, ro, end = lay
+    rows = plant.slot_rows
+    flat = lambda key: [i for ix in rows[key] for i in ix]     # noqa: E731
+    a_slots = np.array(list(plant.ref_slots) + flat("x") + flat("s"), dtype=np.intp)
+    out_slots, coord_slots = np.array(flat("out"), dtype=np.intp), np.array(flat("coord"), dtype=np.intp)
+    if len(a_slots) != oo or len(out_slots) != ro - oo or len(coord_slots) != end - ro:
+        raise RuntimeError("plant_procs worker: the plant's slots do not match the block's layout")
+    return np.frombuffer(arr), np.frombuffer(plant._buf), a_slots, out_slots, coord_slots
+
+
 def worker_main(index: int, conn, arr, parent: int):
     signal.signal(signal.SIGINT, signal.SIG_IGN)       # already ignored since exec; stays so
     if os.getppid() != parent:
         return
     threading.Thread(target=_watch, args=(parent,), daemon=True, name="watch-master").start()
     from .plant_fmu import FmuPlant
+    plant = None
     try:
         try:
             payload = conn.recv_bytes()     # the first message from the master that spawned us
@@ -187,16 +205,17 @@ def worker_main(index: int, conn, arr, parent: int):
         # every answer back is JSON
         scenario, paths, wiring = loads_payload(payload)
         plant = FmuPlant(scenario, paths, wiring)
+        xo, so, oo, ro, end = lay = layout(len(scenario.satellites))
+        block, vals, a_slots, out_slots, coord_slots = _views(plant, arr, lay)
     except BaseException as e:        # noqa: BLE001 - reported to the master
         conn.send_bytes(b"e" + error_payload("setup", e))
+        if plant is not None:
+            plant.close()
         return
-    n = len(scenario.satellites)
-    xo, so, oo, ro, end = layout(n)
+
     def phase_a(t):
-        s = plant.sliding(t)
-        arr[:_NR] = plant.ref
-        arr[xo:so] = [v for row in plant.x for v in row]
-        arr[so:oo] = [v for row in s for v in row]
+        plant.run_phase_a()
+        np.take(vals, a_slots, out=block[:oo])
 
     send = conn.send_bytes
     try:
@@ -209,10 +228,10 @@ def worker_main(index: int, conn, arr, parent: int):
             kind = msg[:1]
             if kind == b"B":
                 t, h, t_next, ahead = _STEP.unpack(msg[1:])
-                fr = arr[ro:end]
                 try:
-                    plant.actuate([fr[i:i + _NC] for i in range(0, _NC * n, _NC)])
-                    arr[oo:ro] = [v for row in plant.out for v in row]
+                    vals[coord_slots] = block[ro:end]
+                    plant.run_phase_b()
+                    np.take(vals, out_slots, out=block[oo:ro])
                 except Exception as e:    # noqa: BLE001
                     send(b"e" + error_payload("actuate", e))
                     continue
