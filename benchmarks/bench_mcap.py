@@ -14,7 +14,10 @@ alone. Then, per logged step (µs, medians, interleaved):
   * the messages into a chunk and the chunk written (zstd level 3 both): Writer.add_message one
     by one and Writer.flush, or chunk.OpenChunk (the recorder's);
   * the whole write_step (file size too) at zstd level 1 and 3 and chunks of 256 KiB, 1 MiB and
-    4 MiB.
+    4 MiB;
+  * the two forms in which McapSink hands a step over (the same bytes): the lists it built before
+    (flat states, LinkColumns, /pairs measured in the sink) into write_step, against the plant's
+    values and the network's link bytes into write_raw (CPU time; close included).
 Inputs: random full-precision floats (default), or --inputs paper: what McapSink hands the
 recorder over scenarios/paper.yaml's first 20 s (direct engine, every log_every steps).
 """
@@ -257,6 +260,64 @@ def choices(folder, sats, links, inputs, runs):
               f"{got[('size', lv, sz)] / 1e6:6.2f} MB")
 
 
+def sink_forms(folder, sats, links, inputs, runs):
+    """µs per logged step (CPU time, medians of ``runs``, interleaved) of the two forms in which
+    McapSink hands a step over, with the same bytes in the log (asserted): the lists it built
+    before (flat states, LinkColumns, /pairs measured in the sink with analysis.pair_angles_deg)
+    into write_step, and the plant's values and the network's link bytes into write_raw. /pairs:
+    every pair up to 16 satellites, else the linked ones (as output.pairs does by default)."""
+    import struct
+    from swarm_fmu.analysis import pair_angles_deg
+    from swarm_fmu.mcaplog import LinkColumns
+    n, L = len(sats), len(links)
+    size = 22 * n + 6
+    # /pairs: every pair up to 16 satellites, else the linked pairs (output.pairs' default, "links")
+    idx = None if n <= 16 else sorted({tuple(sorted((sats.index(a), sats.index(b)))) for a, b in links})
+    names = None if idx is None else [f"{sats[i]}-{sats[j]}" for i, j in idx]
+    frames = []
+    for states, ref, _, lk in inputs:
+        flat = [v for st in states for part in st for v in (part if hasattr(part, "__len__") else (part,))]
+        flat += [*ref[0], *ref[1]]
+        cols = [[float(x[0]) for x in lk], [float(x[1]) for x in lk], [bool(x[2]) for x in lk],
+                [bool(x[3]) for x in lk], [False] * L, [False] * L]
+        raw = (struct.pack(f"{size}d", *flat), struct.pack(f"{2 * L}d", *cols[0], *cols[1]),
+               bytes([int(b) for c in cols[2:] for b in c]))
+        frames.append((flat, cols, raw))
+    layout = [range(22 * i, 22 * (i + 1)) for i in range(n)]
+
+    def classic(path):
+        rec = McapRecorder(path, sats, links, pairs=names)
+        t0 = time.process_time()
+        for k, (flat, cols, _) in enumerate(frames):
+            states = [flat[22 * i:22 * (i + 1)] for i in range(n)]
+            rec.write_step(k * 10_000_000, states, (flat[22 * n:22 * n + 3], flat[22 * n + 3:]),
+                           pair_angles_deg([st[0:3] for st in states], idx), LinkColumns(*cols))
+        rec.close()
+        return (time.process_time() - t0) / len(frames) * 1e6
+
+    def raw(path):
+        rec = McapRecorder(path, sats, links, pairs=names)
+        rec.measures_pairs(idx)
+        rec.gather(size, layout, range(22 * n, size))
+        t0 = time.process_time()
+        for k, (_, _, fr) in enumerate(frames):
+            rec.write_raw(k * 10_000_000, *fr)
+        rec.close()
+        return (time.process_time() - t0) / len(frames) * 1e6
+
+    got = {"write_step (lists, pairs in the sink)": [], "write_raw (values and link bytes)": []}
+    for _ in range(runs):
+        got["write_step (lists, pairs in the sink)"].append(classic(folder / "classic.mcap"))
+        got["write_raw (values and link bytes)"].append(raw(folder / "raw.mcap"))
+    assert (folder / "classic.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
+    med = {k: statistics.median(v) for k, v in got.items()}
+    base = med["write_step (lists, pairs in the sink)"]
+    print(f"the sink's step into the log, whole (pairs, encoder, chunk, close), µs per logged step of CPU time,"
+          f" medians of {runs}, interleaved; the same bytes:")
+    for name, m in med.items():
+        print(f"    {name:40s} {m:9.1f}   ({m / base:.2f}x write_step)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sats", type=int, default=4)
@@ -300,6 +361,8 @@ def main():
     print()
     with tempfile.TemporaryDirectory() as tmp:
         choices(Path(tmp), sats, links, inputs, args.runs)
+        print()
+        sink_forms(Path(tmp), sats, links, inputs, args.runs)
 
 
 if __name__ == "__main__":

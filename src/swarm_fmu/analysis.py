@@ -66,7 +66,7 @@ def pair_angles_deg_of(sigmas, i, j) -> np.ndarray:
     order on every component (IEEE arithmetic and sqrt: exact), math.atan for the arctangent
     (numpy's may differ in the last bit), and a pair that relative() takes through the shadow
     set (|den| < 1e-9) computed by pair_angles_deg itself. Faster than pair_angles_deg from
-    some 50 pairs on (numpy's cost per call)."""
+    about 128 pairs on here (numpy's cost per call: mcaplog.gathered.NUMPY_PAIRS_FROM)."""
     r, b = sigmas[i], sigmas[j]                 # relative(s_BN = sigma_j, s_RN = sigma_i)
     with np.errstate(all="ignore"):
         rr, bb = r * r, b * b

@@ -28,9 +28,11 @@ from .tf import mrp_to_quat_xyzw
 
 _NS = 1_000_000_000
 _BOOL = (b"false",) + (b"true",) * 255      #: a link flag's byte -> its JSON text (bool(): nonzero is true)
-#: satellites from which a step is gathered with numpy; and pairs from which /pairs is (measured
-#: here with timeit: numpy's cost per call is some µs, pair_angles_deg's per pair about 2.5 µs)
-NUMPY_FROM, NUMPY_PAIRS_FROM = 32, 64
+#: satellites from which a step is gathered with numpy, and pairs from which /pairs is: numpy's
+#: cost per call is some µs here. Measured ad hoc on 2026-12-24 (write_raw on rings of 8-128
+#: satellites, CPU time, medians of 5): the two forms equal at 64 satellites, numpy 12 % faster
+#: at 128 and the lists 30 % faster at 8; numpy /pairs slower than Python's below 128 pairs
+NUMPY_FROM, NUMPY_PAIRS_FROM = 100, 128
 
 
 class StepGather:
@@ -40,8 +42,7 @@ class StepGather:
     ``pairs``: (i, j) of the pairs /pairs carries (McapRecorder.measures_pairs). ``texts(t, values, link_floats,
     link_flags)``: the step's template's values. Raises ValueError for indexes that do not fit."""
 
-    def __init__(self, size, states, reference, extras, n_sats: int, n_links: int, n_extra: int, pairs,
-                 use_numpy=None):
+    def __init__(self, size, states, reference, extras, n_sats: int, n_links: int, n_extra: int, pairs):
         self.args = size, states, reference, extras     #: as given (McapRecorder.measures_pairs makes it again)
         size = operator.index(size)
         n = len(states)
@@ -79,7 +80,7 @@ class StepGather:
             slots += [nf + nb, nf + nb + 1] + list(range(c + 4 * k, c + 4 * k + 4))
         slots += range(d, d + n_extra)
         self._order = operator.itemgetter(*slots)
-        self._numpy = n >= NUMPY_FROM if use_numpy is None else bool(use_numpy)   #: (a test sets it)
+        self._numpy = n >= NUMPY_FROM
         self._pairs = list(pairs)
         self._unpack = struct.Struct(f"={size}d").unpack
         self._take_py = operator.itemgetter(*self._take.tolist())
