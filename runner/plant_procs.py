@@ -93,7 +93,8 @@ class ProcessPlant:
         self._m = m
         self._names = [f"{sats[a].name}..{sats[b - 1].name}" if b - a > 1 else sats[a].name for a, b in self._slices]
         self._local = None
-        self._conns, self._procs, self._arrs, self._lay, self._blocks = [], [], [], [], []
+        self._conns, self._procs, self._arrs, self._lay = [], [], [], []
+        self._blocks = []             # each worker's block (its RawArray) as a float64 numpy view
         self._closed, self._broken = False, None
         self._ahead = None            # the t at which the workers run (or ran) phase A ahead of sliding(t)
         self._expect = None           # the (t, h) of the advance they do ahead
@@ -134,7 +135,7 @@ class ProcessPlant:
                 self._procs.append(p)
                 self._arrs.append(arr)
                 self._lay.append(lay)
-                self._blocks.append(np.frombuffer(arr))     # the same memory, as float64
+                self._blocks.append(np.frombuffer(arr))
             # the scenario goes over the worker's own pipe, not in the spawn's pickle: multiprocessing
             # writes that pickle while it still holds the pipe's read end, so a child that died before
             # reading a large one (a scenario of many satellites) left this process blocked for ever.

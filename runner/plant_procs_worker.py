@@ -205,7 +205,7 @@ def worker_main(index: int, conn, arr, parent: int):
         # every answer back is JSON
         scenario, paths, wiring = loads_payload(payload)
         plant = FmuPlant(scenario, paths, wiring)
-        xo, so, oo, ro, end = lay = layout(len(scenario.satellites))
+        _, _, oo, ro, end = lay = layout(len(scenario.satellites))
         block, vals, a_slots, out_slots, coord_slots = _views(plant, arr, lay)
     except BaseException as e:        # noqa: BLE001 - reported to the master
         conn.send_bytes(b"e" + error_payload("setup", e))

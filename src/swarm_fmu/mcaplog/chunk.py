@@ -7,15 +7,14 @@ step's Message records as the list of their pieces (headers packed by map, no Py
 message), joins the chunk's pieces once when it ends, compresses them with zstd at the level
 chosen (``Writer`` always uses zstandard's default, 3; level 1 takes half the time and, on these
 JSON messages, compresses as well: benchmarks/bench_mcap.py) and writes the chunk, its message
-indexes (each built from the steps' offsets and written with one pack) and its chunk index as
-``Writer.flush`` would. The bytes, indexes and statistics are those of ``add_message`` and
+indexes (built from the steps' offsets with numpy, a run of channels at a time) and its chunk
+index (its offsets packed at once) as ``Writer.flush`` would. The bytes, indexes and statistics are those of ``add_message`` and
 ``flush`` (tests/lib/mcaplog/test_mcap_chunk.py checks the files byte for byte at level 3).
 
 It works on mcap 1.6.0's private fields (the pinned version); where they are not found, or with
 ``fast=False``, it is ``add_message`` one message at a time and ``Writer.flush``.
 """
 import struct
-import sys
 import zlib
 from array import array
 from itertools import accumulate, chain, groupby, repeat
@@ -38,8 +37,8 @@ _FIELDS = ("chunk_builder", "statistics", "record_builder", "stream", "chunk_ind
 
 class _Index(MessageIndex):
     """A channel's MessageIndex: its records (log time, offset) are the open chunk's steps'
-    (the messages at ``positions`` of every step); OpenChunk._finish writes every channel's at
-    once (_write_indexes), this write() one alone."""
+    (the messages at ``positions`` of every step); OpenChunk._finish writes a run of channels'
+    at once (_indexes), this write() one alone."""
 
     def __init__(self, channel_id, chunk, positions):
         super().__init__(channel_id=channel_id, records=[])
@@ -188,10 +187,10 @@ class OpenChunk:
             write_out()
             start = stream.tell()
             chunk.write(records)
-            index = _ChunkIndex(message_start_time=chunk.message_start_time, message_end_time=chunk.message_end_time,
-                               chunk_start_offset=start, chunk_length=records.count, message_index_offsets={},
-                               message_index_length=0, compression="zstd", compressed_size=len(packed),
-                               uncompressed_size=len(data))
+            index = _ChunkIndex(message_start_time=chunk.message_start_time,
+                                message_end_time=chunk.message_end_time, chunk_start_offset=start,
+                                chunk_length=records.count, message_index_offsets={}, message_index_length=0,
+                                compression="zstd", compressed_size=len(packed), uncompressed_size=len(data))
             write_out()
             at = stream.tell()
             if self._message_indexes:

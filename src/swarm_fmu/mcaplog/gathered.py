@@ -38,9 +38,10 @@ NUMPY_FROM, NUMPY_PAIRS_FROM = 100, 128
 class StepGather:
     """Where a step's values are (``gather``'s arguments: ``size`` doubles; per satellite the
     indexes of its 22 state floats in write_step's flat order; the 6 of sigma_RN and
-    omega_RN_R; the extras'), for a recorder of ``n_links`` links and ``n_extra`` extra values;
-    ``pairs``: (i, j) of the pairs /pairs carries (McapRecorder.measures_pairs). ``texts(t, values, link_floats,
-    link_flags)``: the step's template's values. Raises ValueError for indexes that do not fit."""
+    omega_RN_R; the extras'), for a recorder of ``n_sats`` satellites, ``n_links`` links and
+    ``n_extra`` extra values; ``pairs``: the (i, j) of the pairs /pairs carries
+    (McapRecorder.measures_pairs). ``texts(t, values, link_floats, link_flags)``: the step's
+    template's values. Raises ValueError for indexes that do not fit."""
 
     def __init__(self, size, states, reference, extras, n_sats: int, n_links: int, n_extra: int, pairs):
         self.args = size, states, reference, extras     #: as given (McapRecorder.measures_pairs makes it again)

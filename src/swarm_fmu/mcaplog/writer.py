@@ -242,7 +242,7 @@ class McapRecorder:
             raise TypeError("write_raw: values and links must be bytes")
         t = self._check_time(t_ns)
         if self._gathered is None or self._pair_index is None:
-            raise ValueError("write_raw before gather" if self._gathered is None else "write_raw before measures_pairs")
+            raise ValueError("write_raw before " + ("gather" if self._gathered is None else "measures_pairs"))
         self._add(t, self._template % self._gathered.texts(t, values, link_floats, link_flags))
 
     def _check_time(self, t_ns) -> int:
