@@ -43,6 +43,7 @@ import os
 import signal
 import threading
 import time
+from itertools import chain
 
 import numpy as np
 
@@ -164,7 +165,7 @@ class ProcessPlant(WorkerPipes):
         self._outs = [bytes(8 * (lay[3] - lay[2])) for lay in self._lay]
 
     def values(self) -> bytes:
-        return b"".join([self._local_values, *(a + b for a, b in zip(self._xs, self._outs))])
+        return b"".join([self._local_values, *chain.from_iterable(zip(self._xs, self._outs))])   # one copy
 
     def _local_call(self, fn, *args):
         try:

@@ -37,15 +37,16 @@ class McapSink:
         xs, flat = plant.x, _STATE_ORDER
         states = [flat((*x, *o, *si)) for x, o, si in zip(xs, plant.out, s)]
         ref = plant.ref
-        # a recorder in a process of its own (mcaplog.background) measures the pairs there
+        # McapRecorder and BackgroundRecorder measure the pairs themselves (measures_pairs)
         angles = None if self.rec_pairs else pair_angles_deg([x[SIGMA] for x in xs], self.pairs)
         self.rec.write_step(round(t * 1e9), states, (ref[0:3], ref[3:6]), angles, links,
                             plant.extras() if self.extras else ())
 
     def _gather(self, plant) -> bool:
-        """A recorder in a process of its own (BackgroundRecorder.gather) and a plant whose
-        values are one array (FmuPlant.values, n_values, state_slots): the recorder is told
-        where each step's states are, and gathers them there itself; True if so."""
+        """A recorder that takes a step from a plant's values (McapRecorder.gather and
+        write_raw, in process or in the log's own process) and a plant whose values are one
+        array (FmuPlant.values, n_values, state_slots): the recorder is told where each step's
+        states are, and gathers them there itself; True if so."""
         if not (self.rec_pairs and hasattr(self.rec, "write_raw") and hasattr(plant, "n_values")):
             return False
         self.rec.gather(plant.n_values, [_STATE_ORDER(ix) for ix in plant.state_slots], plant.ref_slots[0:6],

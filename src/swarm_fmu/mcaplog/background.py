@@ -8,16 +8,16 @@ once, as it would in process. Then every ``write_step`` is one marshalled frame 
 (the child's McapRecorder does the rest, /pairs included: ``measures_pairs``), and ``close``
 waits for the child to finish the file. A plant whose values are one array (the FMU engine's)
 sends each step as one copy of it instead (``gather`` once, then ``write_raw`` with the links
-as the network's table rows): the child's McapRecorder gathers the step there. The bytes are the in-process recorder's: the same McapRecorder
-gets the same values, in the same order.
+as the network's table rows): the child's McapRecorder gathers the step there. The bytes are
+the in-process recorder's: the same McapRecorder gets the same values, in the same order.
 
 What crosses: frames from this process to its own child, as ``marshal`` data of plain types
 only (str, int, float, bool, None, bytes, tuples, lists, dicts: the values are made plain here,
 floats with float() as McapRecorder does; unmarshalling builds no other object and runs no
-code) or, for ``write_raw``, a fixed head and four byte strings, and the child's answers back as JSON lines (McapWriteError's fields). A write error in
-the child (disk full, ...) comes back as the McapWriteError of the next ``write_step`` (the
-child finished the chunks before it; up to a pipe's worth of steps later than in process) or of
-``close``. If this process dies without closing (SIGKILL, a crash in an FMU), the child sees
+code) or, for ``write_raw``, a fixed head and four byte strings; and the child's answers back
+as JSON lines (McapWriteError's fields). A write error in the child (disk full, ...) comes
+back as the McapWriteError of the next ``write_step`` (the child finished the chunks before it;
+up to a pipe's worth of steps later than in process) or of ``close``. If this process dies without closing (SIGKILL, a crash in an FMU), the child sees
 the pipe end and finishes the log as ``<stem>.failed.mcap``, with every step it received.
 """
 from __future__ import annotations
