@@ -9,8 +9,10 @@ the sinks swarm-run uses (MCAP every log_every steps, summary every step); the p
 The runs of P = 1 and P = 2 are interleaved (1, 2, 1, 2, ...), so load from others on the
 machine hits both alike; the load average is printed before and after.
 The machine's own ceiling, so the speed-up reads against what its cores give while others use
-them: two one-process runs of the largest N started together in two processes (nothing shared),
-ceiling = 2 x (alone) / (together).
+them: in every round of the largest N, after its P = 1 and P = 2 runs, two one-process runs
+started together in two pool processes (nothing shared); the round's ceiling = 2 x (its P = 1
+run alone) / (the mean of the two together), and its efficiency = its speed-up / its ceiling.
+Round by round, because this VM's speed drifts by tens of percent from one minute to the next.
 Target: N = 256 at least 1.6x faster with P = 2 than with P = 1. Break-even: the smallest N
 measured at which P = 2 is faster (plant_procs.BREAK_EVEN_N is set from it).
 
@@ -57,17 +59,17 @@ def _together(args):
         return one(n, 1, t_end, tmp)["loop"]
 
 
-def ceiling(n, t_end, tmp, repeats):
-    """2 x (one run alone) / (each of two runs started together): what 2 processes can give."""
+def rounds(n, processes, t_end, tmp, repeats):
+    """Per round: the P = 1 run, the P = ``processes`` run and two P = 1 runs together (pool).
+    Returns the rounds' (P = 1 result, P result, the two together's loop times)."""
     import multiprocessing as mp
-    ratios = []
+    out = []
     with mp.get_context("spawn").Pool(2) as pool:
         pool.map(_together, [(4, 0.1)] * 2)                 # warm the pool's imports
         for _ in range(repeats):
-            alone = one(n, 1, t_end, tmp)["loop"]
-            both = pool.map(_together, [(n, t_end)] * 2)
-            ratios.append(2 * alone / statistics.mean(both))
-    return statistics.median(ratios)
+            one_, p_ = one(n, 1, t_end, tmp), one(n, processes, t_end, tmp)
+            out.append((one_, p_, pool.map(_together, [(n, t_end)] * 2)))
+    return out
 
 
 def main(argv=None):
@@ -83,14 +85,19 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         one(4, 1, 0.1, tmp)                              # warm-up: imports, the FMU build check
         one(4, P, 0.1, tmp)
+        top = max(args.sizes)
         for n in args.sizes:
             runs = {1: [], P: []}
-            for _ in range(args.repeats):                # interleaved
-                runs[1].append(one(n, 1, args.t_end, tmp))
-                runs[P].append(one(n, P, args.t_end, tmp))
+            if n == top:                                 # with the ceiling, round by round
+                got = rounds(n, P, args.t_end, tmp, args.repeats)
+                runs[1], runs[P] = [g[0] for g in got], [g[1] for g in got]
+                speed = [a["loop"] / b["loop"] for a, b, _ in got]
+                ceil = [2 * a["loop"] / statistics.mean(both) for a, _, both in got]
+            else:
+                for _ in range(args.repeats):            # interleaved
+                    runs[1].append(one(n, 1, args.t_end, tmp))
+                    runs[P].append(one(n, P, args.t_end, tmp))
             res[n] = {p: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for p, rs in runs.items()}
-        top = max(res)
-        ceil = ceiling(top, args.t_end, tmp, args.repeats)
     load1 = os.getloadavg()
     print(f"ring of N satellites, FMU engine, h = 0.01 s, sinks on (MCAP every 10 steps, summary), "
           f"{args.t_end:g} s simulated, median of {args.repeats}, P = 1 and P = {P} interleaved; "
@@ -107,8 +114,11 @@ def main(argv=None):
     print(f"break-even: P = {P} is faster from N = {even} on" if even is not None
           else f"break-even: P = {P} is not faster at any N measured")
     ratio = res[top][1]["loop"] / res[top][P]["loop"]
-    print(f"the machine's ceiling at N = {top}: two one-process runs together did {ceil:.2f}x the work of one"
-          f" alone (P = {P} reached {ratio / ceil:.0%} of it)")
+    eff = [a / c for a, c in zip(speed, ceil)]
+    print(f"the machine's ceiling at N = {top}, round by round: two one-process runs together did "
+          f"{', '.join(f'{c:.2f}x' for c in ceil)} the work of one alone (median {statistics.median(ceil):.2f}x); "
+          f"P = {P} did {', '.join(f'{a:.2f}x' for a in speed)}: {', '.join(f'{e:.0%}' for e in eff)} of the "
+          f"round's ceiling (median {statistics.median(eff):.0%})")
     print(f"N = {top}: {ratio:.2f}x with P = {P} (target >= 1.6x at N = 256): {'PASS' if ratio >= 1.6 else 'FAIL'}")
     return 0
 
