@@ -8,7 +8,10 @@ At every t_k = k h (integer clock):
      s_j(t_k - T_ij(t_k)) and the weights at t_k; the controllers' torque u_i(t_k) goes into the
      dynamics and is held over [t_k, t_k + h];
   4. the sinks see everything at t_k (the MCAP every `log_every` steps, the summary every step);
-  5. plant.advance(t_k, h): every FMU does one step.
+  5. network.prefetch(k + 1): the next coordination computed now where it needs no s(t_k+1)
+     (every delay at t_k+1 more than h; the same floats), while a plant across processes waits
+     for its workers' next s rather than after it (a network without prefetch: nothing);
+  6. plant.advance(t_k, h): every FMU does one step.
 The plant is the FMU engine or the direct engine; the network and sinks are collaborators.
 """
 from dataclasses import dataclass
@@ -27,6 +30,7 @@ def run(scenario, plant, network, sinks, progress: Progress | None = None):
     sim = scenario.simulation
     n, h = sim.n_steps, sim.h
     push, coordination = network.push, network.coordination_rows
+    ahead = getattr(network, "prefetch", None) or (lambda k: None)
     sliding, actuate, advance = plant.sliding, plant.actuate, plant.advance
     tick, every = progress.callback, progress.every
     for k in range(n + 1):
@@ -38,6 +42,7 @@ def run(scenario, plant, network, sinks, progress: Progress | None = None):
             sink(k, t, plant, network, s)
         if k == n:
             break
+        ahead(k + 1)
         advance(t, h)
         if tick is not None and k % every == 0:
             tick(k)

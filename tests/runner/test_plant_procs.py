@@ -124,6 +124,21 @@ def test_trajectories_are_bit_identical_to_one_process(fmu_dir, clean, processes
     assert one == more
 
 
+def test_the_network_computes_its_rows_ahead_while_the_workers_step(fmu_dir, clean):
+    # master.run calls network.prefetch(k + 1) before advance: on the ring (every delay > h)
+    # every step's rows but those of the first two are computed while the workers step
+    from swarm_fmu.network.make import make_network
+    from swarm_fmu_fmus.build import ensure_built
+    from swarm_fmu_runner.master import run
+    sc = load_scenario(RING, ["satellites.generate.count=5", "simulation.t_end=0.2"])
+    plant, net = ProcessPlant(sc, ensure_built(fmu_dir), 2), make_network(sc)
+    try:
+        run(sc, plant, net, [])
+    finally:
+        plant.close()
+    assert net.rows_ahead == sc.simulation.n_steps - 1 == 19
+
+
 @pytest.mark.parametrize("processes, share", [(2, None), (3, 0.0)])
 def test_the_values_the_sinks_gather_are_bit_identical_to_one_process(fmu_dir, clean, processes, share):
     # values() and state_slots: what SummarySink and a log's own process read each step; the

@@ -43,8 +43,6 @@ Semantics (the readings of docs/model.md, "Network"):
 from __future__ import annotations
 
 from itertools import chain
-from math import sqrt
-
 import numpy as np
 
 from ..core.grid import SNAP
@@ -52,6 +50,7 @@ from .checks import argument_problems, table_problems
 from .faults import Carry, LinkFaults, fold
 from .link_stats import LinkStats
 from .link_views import LinkViews
+from .rows import CoordinationRows
 
 #: backend "auto" uses plain Python floats up to this many links, numpy above
 #: (crossover measured by benchmarks/bench_network.py on a 2-core machine).
@@ -78,7 +77,7 @@ def _whole(arrays):
     return lambda start, stop: tuple(a[start:stop] for a in arrays)
 
 
-class Network(LinkViews):
+class Network(LinkViews, CoordinationRows):
     """Per-link delay lines and weights of a swarm, stepped by the master.
 
     Parameters
@@ -240,6 +239,8 @@ class Network(LinkViews):
         if self._fault_spec is not None:
             i0, i1, f, kj_used, lost, held = fold(self._fault_spec, i0, i1, f, kj, self.senders, self.h,
                                                   start=start, n_rows=self.n_steps + 1, carry=self._carry)
+        steps = np.arange(start, stop)[:, None]           # (rows.py: what prefetch may compute ahead)
+        now = ((i0 == steps) | (i1 == steps)).any(axis=1).tolist()
         # what the log says of each link (the one place of the rule), per step (rows) and link:
         # floats delay_s, weight = k_j as written; bools active = k_j != 0 and this step's sample
         # arrived, clamped, lost, held (without faults nothing is either)
@@ -252,7 +253,7 @@ class Network(LinkViews):
         np.add.at(K, (slice(None), self.receivers), ki)  # in link order; off links count too
         ks_on = np.where(kj_used != 0, ks, 0.0)
         F = np.stack([f, kj_used, ks_on], axis=2).reshape(stop - start, 3 * L)
-        self._K, self._idx, self._F, self._log_f, self._log_b = K, idx, F, log_f, log_b
+        self._K, self._idx, self._F, self._log_f, self._log_b, self._now = K, idx, F, log_f, log_b, now
         for a in (K, idx, F, log_f, log_b):
             a.flags.writeable = False
         self._start, self._end = start, stop
@@ -300,7 +301,8 @@ class Network(LinkViews):
 
     # ------------------------------------------------------------------ step
     def push(self, k: int, s) -> None:
-        """Store s_j(t_k) for every satellite: ``s`` is a sequence of n 3-sequences.
+        """Store s_j(t_k) for every satellite: ``s`` is a sequence of n 3-sequences (or an
+        (n, 3) array).
 
         Must be called once per step, k = 0, 1, 2, ... in order.
         """
@@ -319,78 +321,15 @@ class Network(LinkViews):
                 for j, slot in due:
                     H[slot] = H[at + j] if self.backend == "python" else H[at + j].copy()
         at = P + (k % R) * n
-        if self.backend == "python":
+        if type(s) is np.ndarray:                 # an (n, 3) array of floats (plant_procs' sliding)
+            if s.shape != (n, 3):
+                raise ValueError(f"push({k}): need an ({n}, 3) array, got shape {s.shape}")
+            if self.backend == "python":
+                H[at:at + n] = map(tuple, s.tolist())
+            else:
+                self._histf[3 * at:3 * (at + n)] = s.reshape(-1)
+        elif self.backend == "python":
             H[at:at + n] = map(tuple, s)
         else:
             self._histf[3 * at:3 * (at + n)] = np.fromiter(chain.from_iterable(s), float, 3 * n)
         self._next = k + 1
-
-    def coordination_rows(self, k: int) -> list[list[float]]:
-        """Fast path: per receiver i a list of Python floats [K_i, S_i1, S_i2, S_i3, Phi_i].
-
-        Needs push(k) first (k in the block in force: the last pushed step's).  Returns a
-        fresh list of n lists.
-        """
-        if k != self._next - 1:
-            self._check_past(k)
-        r = k - self._start      # the block in force holds the last pushed step (and, one block: all)
-        if self.backend == "numpy":
-            return self._rows_numpy(r)
-        H = self._hist
-        out = [[K, 0.0, 0.0, 0.0, 0.0] for K in self._K[r].tolist()]
-        ii = iter(self._idx[r].tolist())
-        ff = iter(self._F[r].tolist())
-        for rc, ia, ib, f, kj, ks in zip(self._rcv_list, ii, ii, ff, ff, ff):
-            if not kj:  # link off: delivers nothing
-                continue
-            a0, a1, a2 = H[ia]
-            b0, b1, b2 = H[ib]
-            x = a0 + f * (b0 - a0)
-            y = a1 + f * (b1 - a1)
-            z = a2 + f * (b2 - a2)
-            o = out[rc]
-            o[1] += kj * x
-            o[2] += kj * y
-            o[3] += kj * z
-            o[4] += ks * sqrt(sqrt(x * x + y * y + z * z))
-        return out
-
-    coordination_inputs = coordination_rows  # the name runner/master.py uses
-
-    def _check_past(self, k: int) -> None:
-        if not 0 <= k < self._next:
-            raise ValueError(f"coordination({k}): step {k} not pushed yet (last {self._next - 1})")
-        if self._R <= self.n_steps:
-            raise ValueError(f"coordination({k}): only the last pushed step {self._next - 1} (the history "
-                             f"is a ring of {self._R} steps; whole-grid tables keep every step)")
-
-    def _rows_numpy(self, r: int) -> list[list[float]]:
-        L = self.n_links
-        out = np.zeros((self.n_sats, 5))
-        out[:, 0] = self._K[r]
-        if L:
-            G = self._hist.take(self._idx[r], axis=0).reshape(L, 2, 3)
-            F = self._F[r].reshape(L, 3)
-            a = G[:, 0]
-            v = G[:, 1] - a
-            v *= F[:, 0:1]
-            v += a  # s_j(t_k - T), same formula as the Python backend
-            C = self._C
-            np.multiply(v, F[:, 1:2], out=C[:, :3])
-            nn = v[:, 0] * v[:, 0]
-            nn += v[:, 1] * v[:, 1]
-            nn += v[:, 2] * v[:, 2]
-            np.sqrt(nn, out=nn)
-            np.sqrt(nn, out=nn)
-            np.multiply(nn, F[:, 2], out=C[:, 3])
-            np.add.at(out[:, 1:], self.receivers, C)  # sequential: same sums as Python
-        return out.tolist()
-
-    def coordination(self, k: int):
-        """After push(k): numpy arrays K (n,), S (n, 3), Phi (n,) at t_k.
-
-        Built from :meth:`coordination_rows`, which the master should prefer
-        (Python floats, no numpy round trip).
-        """
-        a = np.array(self.coordination_rows(k), dtype=float).reshape(self.n_sats, 5)
-        return a[:, 0].copy(), a[:, 1:4].copy(), a[:, 4].copy()

@@ -32,11 +32,14 @@ def delays(kind, N, L, rng):
     return rng.uniform(-0.02, 0.3, (N + 1, L))     # "noise": jumps up and down every step
 
 
-def drive(net, hist):
-    """Rows, link state and link faults at every step (the master's and the log's calls)."""
+def drive(net, hist, ahead=False):
+    """Rows, link state and link faults at every step (the master's and the log's calls);
+    ``ahead``: as runner/master.py drives it, prefetch(k) before push(k), s as an (n, 3) array."""
     out = []
     for k in range(len(hist)):
-        net.push(k, hist[k].tolist())
+        if ahead:
+            net.prefetch(k)
+        net.push(k, hist[k] if ahead else hist[k].tolist())
         logged = [a.tolist() for a in net.link_state(k) + net.link_faults(k)]
         cols = net.link_columns(k)       # the log's one read: the same values, plain
         assert [list(c) for c in cols] == logged
@@ -92,8 +95,39 @@ def test_any_block_size_gives_the_whole_grid_numbers_bit_for_bit(data, backend):
     assert drive(early, hist) == want
     assert calls == [(a, min(a + block, N + 1)) for a in range(block, N + 1, block)]   # each block once, in order
     assert drive(blocks, hist) == want
+    ahead = Network.from_source(n, snd, rcv, H, N, source, backend=backend, faults=faults, block=block)
+    assert drive(ahead, hist, ahead=True) == want            # rows computed a step ahead where they can be
+    assert ahead.rows_ahead <= N - 1
     assert blocks.warnings == whole.warnings and blocks.clamp_count.tolist() == whole.clamp_count.tolist()
     assert blocks._R <= max(N + 1 if block > N else 0, 2 + int(np.ceil((max(d.max(), 0) + 0.1) / H)))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rows_are_computed_ahead_exactly_where_no_reading_needs_this_steps_s(backend):
+    N, n, block = 60, 3, 16                 # blocks [0, 16), [16, 32), [32, 48), [48, 61)
+    k = np.arange(N + 1)[:, None]
+    d = np.hstack([np.full((N + 1, 1), 2.5 * H),                          # always more than h
+                   np.where((k >= 20) & (k < 30), 0.5 * H, 3 * H),       # less than h at 20..29
+                   np.where((k >= 40) & (k < 45), 1.0 * H, 4 * H)])      # h at 40..44: reads s(t_k), weight 0
+    arrays = (d, np.full((N + 1, 3), 6.0), np.full((N + 1, 3), 4.0), np.full((N + 1, 3), 0.04))
+    hist = np.random.default_rng(7).standard_normal((N + 1, n, 3))
+    plain = Network(n, [0, 1, 2], [1, 2, 0], H, *arrays, backend=backend, block=block)
+    net = Network(n, [0, 1, 2], [1, 2, 0], H, *arrays, backend=backend, block=block)
+    got = []
+    for step in range(N + 1):
+        if net.prefetch(step):
+            got.append(step)
+        net.push(step, hist[step])
+        plain.push(step, hist[step].tolist())
+        rows = net.coordination_rows(step)
+        assert rows == plain.coordination_rows(step)                     # the same floats
+        assert [type(x) for r in rows for x in r] == [float] * 15
+    # not step 0 or 1 (before t = T every link reads s(0), and at t_1 that is this step's
+    # sample), nor the first step of a block, nor where a delay is h or less
+    want = [s for s in range(2, N + 1) if s not in (16, 32, 48) and not 20 <= s < 30 and not 40 <= s < 45]
+    assert got == want and net.rows_ahead == len(want)
+    with pytest.raises(ValueError, match=r"need an \(3, 3\) array, got shape \(3, 2\)"):
+        Network(n, [0, 1, 2], [1, 2, 0], H, *arrays, backend=backend).push(0, np.zeros((3, 2)))
 
 
 def test_the_fault_streams_of_a_block_are_the_whole_grid_streams_rows():
