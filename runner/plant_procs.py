@@ -88,7 +88,7 @@ class ProcessPlant(WorkerPipes):
         self._closed, self._broken = False, None
         self._ahead = None            # the t at which the workers run (or ran) phase A ahead of sliding(t)
         self._expect = None           # the (t, h) of the advance they do ahead
-        self._pending = ([], None)  # this process's s, x, ref at the next sliding(t)
+        self._pending = None        # this process's values at its phase A (x, ref, s) for the next sliding(t)
         self._later = self._adv_error = None   # errors met ahead, for the call that raises them
         self._t = None
         self._x = self._out = self._at_a = None
@@ -159,8 +159,9 @@ class ProcessPlant(WorkerPipes):
         self._local_values = local.values() if local is not None else b""
         #: this process's x and out slots in its values (plant.x, .out: read from its values as
         #: they were at phase A and after actuate)
-        self._local_x, self._local_out = (np.array([i for ix in local.slot_rows[k] for i in ix] if local else [],
-                                                   dtype=np.intp) for k in ("x", "out"))
+        self._local_x, self._local_out, self._local_s = (
+            np.array([i for ix in local.slot_rows[k] for i in ix] if local else [], dtype=np.intp)
+            for k in ("x", "out", "s"))
         self._xs = [bytes(8 * lay[2]) for lay in self._lay]             # ref, x, s of each worker
         self._outs = [bytes(8 * (lay[3] - lay[2])) for lay in self._lay]
 
@@ -181,11 +182,11 @@ class ProcessPlant(WorkerPipes):
     # phase A while the sinks log step k; advance() collects them. Each error is raised by the
     # call that raises it in one process, the first in satellite order first.
     def _local_a(self, t):
-        """This process's phase A at t: its s (returned by sliding) and its values then (where
-        x and ref are read if a sink asks: by then this process's slice has run ahead)."""
+        """This process's phase A at t: its values then (its s for sliding; x and ref, read if a
+        sink asks: by then this process's slice has run ahead)."""
         local = self._local
-        s = local.sliding(t)
-        return s, local.values()
+        local.run_phase_a()
+        return local.values()
 
     def sliding(self, t):
         self._check()
@@ -194,7 +195,7 @@ class ProcessPlant(WorkerPipes):
         if self._ahead is None:       # the first step, or not the master's loop order
             self._send_all(b"A" + _TIME.pack(t))
             local_error = None
-            self._pending = ([], None)
+            self._pending = None
             if self._local is not None:
                 try:
                     self._pending = self._local_a(t)
@@ -209,13 +210,13 @@ class ProcessPlant(WorkerPipes):
         elif self._later is not None:
             raise self._fail(self._later)
         self._ahead, self._t = None, t
-        s, self._at_a = self._pending
-        s = list(s)
+        self._at_a = self._pending
+        s = [np.frombuffer(self._at_a)[self._local_s]] if self._local is not None else []
         for w, (blk, (xo, so, oo, _, _)) in enumerate(zip(self._blocks, self._lay)):
-            s += blk[so:oo].reshape(-1, _NS).tolist()
+            s.append(blk[so:oo])
             self._xs[w] = blk[:oo].tobytes()          # ref, x, s as they are now (the workers run ahead)
         self._x, self._sliding = None, True
-        return s
+        return np.concatenate(s).reshape(-1, _NS)      # every s_i(t), an (n, 3) array (a fresh copy)
 
     # the views the sinks read (plant.x, .ref, .out), made from this step's copies when one asks
     @property
@@ -255,7 +256,11 @@ class ProcessPlant(WorkerPipes):
         t_next = (k + 1) * h if ahead else 0.0
         msg = b"B" + _STEP.pack(t, h, t_next, ahead)
         for w, (blk, (_, _, _, ro, end), (a, b)) in enumerate(zip(self._blocks, self._lay, self._slices)):
-            blk[ro:end].reshape(-1, _NC)[:] = coordination[a:b]
+            rows = np.fromiter(chain.from_iterable(coordination[a:b]), float)   # (rows of 5)
+            if rows.size != end - ro:
+                raise ValueError(f"actuate: coordination rows of {b - a} satellites must hold {end - ro} floats,"
+                                 f" not {rows.size}")
+            blk[ro:end] = rows
             try:
                 self._conns[w].send_bytes(msg)
             except OSError:
@@ -283,7 +288,7 @@ class ProcessPlant(WorkerPipes):
         if ahead:
             self._ahead, self._expect = t_next, (t, h)
             if local is None:
-                self._pending = ([], None)
+                self._pending = None
 
     def extras(self) -> list[float]:
         return []
