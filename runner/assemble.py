@@ -221,12 +221,20 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     return McapRecorder(Path(out), **args)
 
 
-def start_log(out) -> object | None:
-    """The log's own process forked now, before the plant is made (a smaller process to fork,
-    and the writer imported there while the FMUs load here); None where the log will be written
-    in this process. open_recorder(started=...) opens it; .discard() ends it unused."""
+class _Processes:
+    """What procs_policy.background_log reads of a plant not made yet: its processes."""
+
+    def __init__(self, processes: int):
+        self.processes = processes
+
+
+def start_log(out, processes: int = 1) -> object | None:
+    """The log's own process forked now, before the plant (over ``processes`` processes) is made
+    (a smaller process to fork, and the writer imported there while the FMUs load here); None
+    where the log will be written in this process. open_recorder(started=...) opens it;
+    .discard() ends it unused."""
     from .procs_policy import background_log
-    if out is None or not background_log(None):
+    if out is None or not background_log(_Processes(processes)):
         return None
     from swarm_fmu.mcaplog.background import BackgroundRecorder
     try:
@@ -236,20 +244,23 @@ def start_log(out) -> object | None:
 
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
-            extra_meta: dict | None = None, stop=None, progress: Progress | None = None) -> Outcome:
+            extra_meta: dict | None = None, stop=None, progress: Progress | None = None,
+            processes: int = 1) -> Outcome:
     """Set up, run and log one scenario; never raises for a run that fails or is interrupted
     (the Outcome says so). Raises SetupError if the plant or network cannot be made (nothing
-    written then). ``plant``: a ready plant to use (the sweep's pooled one); it is closed at
-    the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
+    written then), FmuInterfaceError if the scenario's FMUs do not fit or cannot be split over
+    ``processes``. ``plant``: a ready plant to use (the sweep's pooled one; else one is made,
+    over ``processes`` processes, and its making is in the wall time as the run's other set-up);
+    it is closed at the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
     t0 = time.perf_counter()
-    started = start_log(out) if plant is None else None
+    started = start_log(out, processes) if plant is None else None
     build_s = 0.0
     try:
         network = make_network(scenario)
         if plant is None:
             build_s = build_first(engine, fmu_dir)      # a first run's build: not the run's time
             t0 += build_s
-            plant = make_plant(scenario, engine, fmu_dir)
+            plant = make_plant(scenario, engine, fmu_dir, processes)
     except BaseException as e:
         if started is not None:
             started.discard()

@@ -40,9 +40,8 @@ def _parser():
                     help="fmu: the FMUs through fmpy (default); direct: the same core in-process, no FMI")
     ap.add_argument("--processes", type=_processes_arg, default="auto", metavar="P|auto",
                     help="FMU engine: step the satellites' FMU instances in P processes (this one and P-1"
-                         " workers; results bit-identical to P = 1); auto (default): 1, as 2 processes were not"
-                         " measured reliably faster at any swarm size since the FMUs compute in C"
-                         " (docs/processes.md)")
+                         " workers; results bit-identical to P = 1); auto (default): 2 from 256 satellites on"
+                         " 2 or more cores, where 2 were measured faster, else 1 (docs/processes.md)")
     ap.add_argument("--fmu-dir", help="where the FMUs are built and cached (default: the build cache, ~/.cache/swarm-fmu)")
     ap.add_argument("--check", action="store_true",
                     help="validate the scenario and list its links (and the satellites cut off, if the "
@@ -292,9 +291,8 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
     progress = Progress(callback=(lambda k: bar.update(100)) if bar else None, every=100)
     try:
         with StopOnSignal() as stop:   # from here on a signal stops the run at a step boundary
-            plant = _plant(scenario, engine, fmu_dir, processes) if processes > 1 else None
             res = execute_run(scenario, out, engine, fmu_dir=fmu_dir, stop=stop, progress=progress,
-                              extra_meta=extra_meta, plant=plant)
+                              extra_meta=extra_meta, processes=processes)
     except FmuInterfaceError as e:     # the scenario's own FMUs do not fit: nothing written
         for p in e.problems:
             print(p, file=sys.stderr)
@@ -328,18 +326,6 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
         print_summary(res.summary.table(), res.summary.tolerances, res.wall_s, sim.t_end, out, res.build_s,
                       BUILT[engine])
     return EXIT_OK
-
-
-def _plant(scenario, engine, fmu_dir, processes):
-    """The plant over ``processes`` processes, failing as execute's own set-up would."""
-    from swarm_fmu.wiring.check import FmuInterfaceError
-    from ..assemble import SetupError, make_plant
-    try:
-        return make_plant(scenario, engine, fmu_dir, processes=processes)
-    except FmuInterfaceError:
-        raise
-    except Exception as e:
-        raise SetupError(str(e)) from e
 
 
 if __name__ == "__main__":

@@ -26,7 +26,8 @@ def main(probe_fmu, out, fmu_dir, mode, fail_time):
     calls = {}
     make_plant = build_run.make_plant
 
-    def with_probe(scenario, engine, fmu_dir=None):
+    def with_probe(scenario, engine, fmu_dir=None, processes=1):
+        assert processes == 1             # the probe joins a one-process plant
         plant = make_plant(scenario, engine, fmu_dir)
         inst = Instance(Fmu(extract(probe_fmu, str(plant._tmp / "probe"))), "probe")
         inst.setup(0.0)
