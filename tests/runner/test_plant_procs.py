@@ -226,9 +226,13 @@ def _interrupting_execute(sc, out, plant, sink):
 
 def test_auto_chooses_one_process_below_the_break_even(monkeypatch):
     from swarm_fmu_runner import procs_policy
-    largest = load_scenario(RING, ["satellites.generate.count=1000"])
-    assert BREAK_EVEN_N is None and auto_processes(largest, "fmu", cpus=2) == 1   # measured: no size pays
-    monkeypatch.setattr(procs_policy, "BREAK_EVEN_N", 128)                        # the rule, were one measured
+    assert BREAK_EVEN_N == 256                                                    # measured (procs_policy)
+    below, at = (load_scenario(RING, [f"satellites.generate.count={n}"]) for n in (255, 256))
+    assert auto_processes(below, "fmu", cpus=2) == 1 and auto_processes(at, "fmu", cpus=2) == 2
+    assert auto_processes(at, "fmu", cpus=4) == 2 and auto_processes(at, "fmu", cpus=1) == 1
+    monkeypatch.setattr(procs_policy, "BREAK_EVEN_N", None)                       # none measured: always 1
+    assert auto_processes(load_scenario(RING, ["satellites.generate.count=1000"]), "fmu", cpus=2) == 1
+    monkeypatch.setattr(procs_policy, "BREAK_EVEN_N", 128)                        # the rule at another size
     small = load_scenario(RING, ["satellites.generate.count=127"])
     big = load_scenario(RING, ["satellites.generate.count=128"])
     assert auto_processes(small, "fmu", cpus=2) == 1
