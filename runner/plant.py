@@ -1,7 +1,8 @@
 """The plant as the master sees it: the FMU engine or the direct engine, behind three calls.
 
-Every step the master calls ``sliding(t)`` (returns every s_i(t)), ``actuate(rows)`` (the
-network's coordination rows in, the torque into the dynamics) and ``advance(t, h)``. After
+Every step the master calls ``sliding(t)`` (returns every s_i(t): n rows of 3, as lists, or
+one (n, 3) array across processes), ``actuate(rows)`` (the network's coordination rows in,
+the torque into the dynamics) and ``advance(t, h)``. After
 ``sliding`` a plant exposes ``x`` (per satellite [sigma_BN(3), omega_BN_B(3)]) and ``ref``
 ([sigma_RN(3), omega_RN_R(3), omega_dot_RN_R(3)]); after ``actuate`` it exposes ``out``, per
 satellite the controller's outputs in the order of ``swarm_fmu.wiring.CTL_OUT``; read them

@@ -43,6 +43,7 @@ Semantics (the readings of docs/model.md, "Network"):
 from __future__ import annotations
 
 from itertools import chain
+
 import numpy as np
 
 from ..core.grid import SNAP
