@@ -139,6 +139,26 @@ def test_the_network_computes_its_rows_ahead_while_the_workers_step(fmu_dir, cle
     assert net.rows_ahead == sc.simulation.n_steps - 1 == 19
 
 
+@pytest.mark.parametrize("processes", [1, 2])
+def test_the_wall_time_includes_making_the_plant_at_every_processes(fmu_dir, tmp_path, clean, monkeypatch,
+                                                                    processes):
+    # swarm-run passes --processes to execute(), which makes the plant inside its clock (with
+    # P > 1 the plant was made before, and its making left out of the wall time)
+    from swarm_fmu_runner import assemble
+    made, kinds = assemble.make_plant, []
+
+    def slow(*args, **kw):
+        time.sleep(0.5)
+        plant = made(*args, **kw)
+        kinds.append(type(plant).__name__)
+        return plant
+    monkeypatch.setattr(assemble, "make_plant", slow)
+    sc = load_scenario(RING, ["satellites.generate.count=4", "simulation.t_end=0.05"])
+    res = assemble.execute(sc, tmp_path / "r.mcap", "fmu", fmu_dir=fmu_dir, processes=processes)
+    assert res.status == "ok" and res.wall_s >= 0.5
+    assert kinds == ["FmuPlant" if processes == 1 else "ProcessPlant"]
+
+
 @pytest.mark.parametrize("processes, share", [(2, None), (3, 0.0)])
 def test_the_values_the_sinks_gather_are_bit_identical_to_one_process(fmu_dir, clean, processes, share):
     # values() and state_slots: what SummarySink and a log's own process read each step; the
