@@ -119,7 +119,8 @@ def main(argv=None):
           f"{', '.join(f'{c:.2f}x' for c in ceil)} the work of one alone (median {statistics.median(ceil):.2f}x); "
           f"P = {P} did {', '.join(f'{a:.2f}x' for a in speed)}: {', '.join(f'{e:.0%}' for e in eff)} of the "
           f"round's ceiling (median {statistics.median(eff):.0%})")
-    print(f"N = {top}: {ratio:.2f}x with P = {P} (target >= 1.6x at N = 256): {'PASS' if ratio >= 1.6 else 'FAIL'}")
+    verdict = ("PASS" if ratio >= 1.6 else "FAIL") if top == 256 else "no verdict: the target is at N = 256"
+    print(f"N = {top}: {ratio:.2f}x with P = {P} (target >= 1.6x at N = 256): {verdict}")
     return 0
 
 
