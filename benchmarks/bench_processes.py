@@ -4,7 +4,8 @@ one-process FmuPlant) against P = 2 worker processes (plant_procs.ProcessPlant),
 128, 256.
 
 Per (N, P): the median of --repeats runs of --t-end simulated seconds of the master loop with
-the sinks swarm-run uses (MCAP every log_every steps, summary every step); the plant's start-up
+the sinks swarm-run uses (MCAP every log_every steps, summary every step), up to the log's close
+(with the log in a process of its own: until it has written every step); the plant's start-up
 (for P = 2: spawning the workers, which build their FMU instances in parallel) is timed apart.
 The runs of P = 1 and P = 2 are interleaved (1, 2, 1, 2, ...), so load from others on the
 machine hits both alike; the load average is printed before and after.
@@ -46,8 +47,8 @@ def one(n, processes, t_end, tmp):
         sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary_sink.SummarySink(sc)]
         t0 = time.perf_counter()
         run(sc, plant, net, sinks)
+        rec.close("ok")                  # the log finished too (a log's own process: its backlog)
         loop = time.perf_counter() - t0
-        rec.close("ok")
     finally:
         plant.close()
     return {"build": build, "loop": loop / t_end}
