@@ -7,8 +7,10 @@ Per (N, P): the median of --repeats runs of --t-end simulated seconds of the mas
 the sinks swarm-run uses (MCAP every log_every steps, summary every step), up to the log's close
 (with the log in a process of its own: until it has written every step); the plant's start-up
 (for P = 2: spawning the workers, which build their FMU instances in parallel) is timed apart.
-The runs of P = 1 and P = 2 are interleaved (1, 2, 1, 2, ...), so load from others on the
-machine hits both alike; the load average is printed before and after.
+The runs of P = 1 and P = 2 are interleaved, the order alternating (1, 2, 2, 1, 1, 2, ...), so
+load from others on the machine hits both alike and neither is always the second of a pair
+(here the second of two back-to-back runs was often the faster); the load average is printed
+before and after.
 The machine's own ceiling, so the speed-up reads against what its cores give while others use
 them: in every round of the largest N, after its P = 1 and P = 2 runs, two one-process runs
 started together in two pool processes (nothing shared); the round's ceiling = 2 x (its P = 1
@@ -67,8 +69,12 @@ def rounds(n, processes, t_end, tmp, repeats):
     out = []
     with mp.get_context("spawn").Pool(2) as pool:
         pool.map(_together, [(4, 0.1)] * 2)                 # warm the pool's imports
-        for _ in range(repeats):
-            one_, p_ = one(n, 1, t_end, tmp), one(n, processes, t_end, tmp)
+        for r in range(repeats):          # P = 1 first in even rounds, P first in odd ones
+            if r % 2:
+                p_ = one(n, processes, t_end, tmp)
+                one_ = one(n, 1, t_end, tmp)
+            else:
+                one_, p_ = one(n, 1, t_end, tmp), one(n, processes, t_end, tmp)
             out.append((one_, p_, pool.map(_together, [(n, t_end)] * 2)))
     return out
 
@@ -95,9 +101,9 @@ def main(argv=None):
                 speed = [a["loop"] / b["loop"] for a, b, _ in got]
                 ceil = [2 * a["loop"] / statistics.mean(both) for a, _, both in got]
             else:
-                for _ in range(args.repeats):            # interleaved
-                    runs[1].append(one(n, 1, args.t_end, tmp))
-                    runs[P].append(one(n, P, args.t_end, tmp))
+                for r in range(args.repeats):            # interleaved, the order alternating
+                    for p in ((P, 1) if r % 2 else (1, P)):
+                        runs[p].append(one(n, p, args.t_end, tmp))
             res[n] = {p: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for p, rs in runs.items()}
     load1 = os.getloadavg()
     print(f"ring of N satellites, FMU engine, h = 0.01 s, sinks on (MCAP every 10 steps, summary), "

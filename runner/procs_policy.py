@@ -11,8 +11,8 @@ from swarm_fmu.wiring.check import FmuInterfaceError
 
 #: the smallest swarm at which 2 processes reliably beat 1 on the ring, or None: ``--processes auto``
 #: uses 2 from here. 256 since the network computes its rows ahead (network.prefetch) and s crosses
-#: as one array: benchmarks/bench_processes.py on 2 cores, four invocations of 5 rounds, gave
-#: medians of 1.20x, 1.20x, 1.19x and 1.32x at N = 256 (2 processes faster in 18 of the 20 rounds),
+#: as one array: benchmarks/bench_processes.py on 2 cores, five invocations of 5-6 rounds, gave
+#: medians of 1.20x, 1.20x, 1.19x, 1.32x, 1.38x at N = 256 (2 processes faster in 24 of 26 rounds),
 #: 0.95x at 128 and 0.86x at 64 (docs/processes.md). It was None before (0.78-1.32x), 128 before
 #: the FMUs computed in C
 BREAK_EVEN_N: int | None = 256
