@@ -24,7 +24,7 @@ from orjson import OPT_SERIALIZE_NUMPY, dumps
 
 from ..analysis import pair_angles_deg, pair_angles_deg_of
 from .links import STATE_FLOATS
-from .tf import mrp_to_quat_xyzw
+from .tf import mrp_to_quat_xyzw, mrp_to_quat_xyzw_rows
 
 _NS = 1_000_000_000
 _BOOL = (b"false",) + (b"true",) * 255      #: a link flag's byte -> its JSON text (bool(): nonzero is true)
@@ -136,15 +136,7 @@ class StepGather:
             lf = np.frombuffer(link_floats)
             F[b:c:2] = lf[:L]
             F[b + 1:c:2] = lf[L:]
-        s1, s2, s3 = sig[:, 0], sig[:, 1], sig[:, 2]   # tf.mrp_to_quat_xyzw, all frames at once
-        q = F[c:d].reshape(n + 1, 4)
-        with np.errstate(all="ignore"):    # nan and inf as in Python's floats
-            n2 = s1 * s1 + s2 * s2 + s3 * s3
-            den = 1.0 + n2
-            np.divide(2.0 * s1, den, out=q[:, 0])
-            np.divide(2.0 * s2, den, out=q[:, 1])
-            np.divide(2.0 * s3, den, out=q[:, 2])
-            np.divide(1.0 - n2, den, out=q[:, 3])
+        mrp_to_quat_xyzw_rows(sig, F[c:d].reshape(n + 1, 4))    # every /tf frame at once
         if len(self._extras):
             np.take(v, self._extras, out=F[d:])
         return dumps(F, option=OPT_SERIALIZE_NUMPY)[1:-1].split(b",")

@@ -19,6 +19,7 @@ Convention check (why there is no conjugate):
   deg about z must. tests/lib/mcaplog/test_mcap_tf.py checks this and the general case against
   the MRP DCM formula.
 """
+import numpy as np
 
 
 def mrp_to_quat_xyzw(s1: float, s2: float, s3: float) -> tuple[float, float, float, float]:
@@ -29,6 +30,19 @@ def mrp_to_quat_xyzw(s1: float, s2: float, s3: float) -> tuple[float, float, flo
     n2 = s1 * s1 + s2 * s2 + s3 * s3
     d = 1.0 + n2
     return (2.0 * s1 / d, 2.0 * s2 / d, 2.0 * s3 / d, (1.0 - n2) / d)
+
+
+def mrp_to_quat_xyzw_rows(sigmas, out):
+    """mrp_to_quat_xyzw of every row of ``sigmas`` (m, 3) at once into ``out`` (m, 4): the same
+    operations in the same order on float64, so the same floats (nan and inf as in Python)."""
+    s1, s2, s3 = sigmas[:, 0], sigmas[:, 1], sigmas[:, 2]
+    with np.errstate(all="ignore"):
+        n2 = s1 * s1 + s2 * s2 + s3 * s3
+        d = 1.0 + n2
+        np.divide(2.0 * s1, d, out=out[:, 0])
+        np.divide(2.0 * s2, d, out=out[:, 1])
+        np.divide(2.0 * s3, d, out=out[:, 2])
+        np.divide(1.0 - n2, d, out=out[:, 3])
 
 
 def layout(n: int, spacing_m: float) -> list[tuple[float, float, float]]:
