@@ -221,20 +221,13 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     return McapRecorder(Path(out), **args)
 
 
-class _Processes:
-    """What procs_policy.background_log reads of a plant not made yet: its processes."""
-
-    def __init__(self, processes: int):
-        self.processes = processes
-
-
 def start_log(out, processes: int = 1) -> object | None:
     """The log's own process forked now, before the plant (over ``processes`` processes) is made
     (a smaller process to fork, and the writer imported there while the FMUs load here); None
     where the log will be written in this process. open_recorder(started=...) opens it;
     .discard() ends it unused."""
     from .procs_policy import background_log
-    if out is None or not background_log(_Processes(processes)):
+    if out is None or not background_log(processes=processes):
         return None
     from swarm_fmu.mcaplog.background import BackgroundRecorder
     try:

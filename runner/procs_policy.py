@@ -89,9 +89,11 @@ def split(n: int, p: int, master_share: float | None = None) -> list[tuple[int, 
     return out
 
 
-def background_log(plant=None, cpus: int | None = None, threads: int | None = None) -> bool:
+def background_log(plant=None, cpus: int | None = None, threads: int | None = None,
+                   processes: int | None = None) -> bool:
     """Whether a run's MCAP is written by a process of its own (swarm_fmu.mcaplog.background):
-    on Linux, when a core is free next to the plant's processes, and when no other thread runs
+    on Linux, when a core is free next to the plant's processes (``plant.processes``, or
+    ``processes`` for a plant not made yet), and when no other thread runs
     here (a fork is safe then; a Dask worker's runs stay in process). ``SWARM_FMU_LOG_PROCESS``
     = 0 keeps the log in process, = 1 asks for the process even without a free core."""
     want = os.environ.get("SWARM_FMU_LOG_PROCESS", "")
@@ -99,4 +101,4 @@ def background_log(plant=None, cpus: int | None = None, threads: int | None = No
     if want == "0" or not sys.platform.startswith("linux") or threads != 1:
         return False
     cpus = usable_cpus() if cpus is None else cpus
-    return want == "1" or cpus > getattr(plant, "processes", 1)
+    return want == "1" or cpus > (processes if processes is not None else getattr(plant, "processes", 1))
