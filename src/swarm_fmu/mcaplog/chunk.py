@@ -196,11 +196,11 @@ class OpenChunk:
             if self._message_indexes:
                 offsets = index.message_index_offsets
                 for run in self._runs:
-                    data = _indexes(self._steps, [cid for cid, _ in run], [pos for _, pos in run])
-                    size = len(data) // len(run)
+                    recs = _indexes(self._steps, [cid for cid, _ in run], [pos for _, pos in run])
+                    size = len(recs) // len(run)
                     base = at + records.count
                     offsets.update((cid, base + size * i) for i, (cid, _) in enumerate(run))
-                    records.write(data)
+                    records.write(recs)
             index.message_index_length = records.count
             write_out()
             self._chunk_indices.append(index)
