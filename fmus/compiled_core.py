@@ -107,11 +107,10 @@ BUILD_SCRIPT = r'''
 import sys
 from setuptools import setup
 from Cython.Build import cythonize
-mods = sys.argv[1].split(",")
+files = sys.argv[1].split(",")
 sys.argv = [sys.argv[0], "build_ext", "--inplace", "-j", "2", "-q"]
 setup(script_args=sys.argv[1:], ext_modules=cythonize(
-    [f"core/{m}.py" for m in mods], quiet=True,
-    compiler_directives={"language_level": 3, "cpow": True}))
+    files, quiet=True, compiler_directives={"language_level": 3, "cpow": True}))
 '''
 
 
@@ -130,41 +129,61 @@ def build(cache=None) -> Path | None:
     if k == "pure":
         _notice(f"{PURE_ENV} is set" if pure_requested() else "Cython is not installed")
         return None
-    dest = Path(cache or cache_root()) / "core" / k
+    return cached_build(Path(cache or cache_root()) / "core" / k, k, "the core", core_dir(), COMPILED, ".py",
+                        keep_py=True)
+
+
+def cached_build(dest: Path, k: str, what: str, src_dir: Path, names, ext: str, keep_py: bool,
+                 notice=None) -> Path | None:
+    """The cache folder ``dest`` (named by its key ``k``) with the extension modules ``names``
+    compiled from ``src_dir``'s ``<name><ext>`` (a .py with its .pxd beside it, or a .pyx), and
+    src_dir's .py files beside them if ``keep_py``; compiled now if it is not there. None, after
+    a one-line ``notice(why)`` (the core's by default) naming ``what``, where it cannot be compiled."""
+    notice = notice or _notice
     if (dest / OK_FILE).is_file():
         cache_prune.touch(dest, OK_FILE)
         return dest
     try:
-        built = _compile(dest, k)
+        built = _compile(dest, k, what, src_dir, tuple(names), ext, keep_py, notice)
         if built is not None:
             cache_prune.prune(dest.parent, OK_FILE, current=dest)
         return built
     except OSError as e:                   # e.g. a cache folder that cannot be written
-        _notice(f"compiling the core failed ({e})")
+        notice(f"compiling {what} failed ({e})")
         return None
 
 
-def _compile(dest: Path, k: str) -> Path | None:
+def _compile(dest: Path, k: str, what: str, src_dir: Path, names, ext: str, keep_py: bool, notice) -> Path | None:
     dest.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".core_build_", dir=dest.parent) as tmp:
+    with tempfile.TemporaryDirectory(prefix=f".{dest.parent.name}_build_", dir=dest.parent) as tmp:
         work = Path(tmp) / "src"
-        shutil.copytree(core_dir(), work / "core", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        (work / "setup_core.py").write_text(BUILD_SCRIPT)
+        stage = work / src_dir.name
+        if keep_py:                        # the package as it is (its .pxd files cimport one another)
+            shutil.copytree(src_dir, stage, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        else:
+            stage.mkdir(parents=True)
+            (stage / "__init__.py").write_text("")     # a package: build_ext puts the modules in it
+            for m in names:
+                shutil.copy2(src_dir / f"{m}{ext}", stage / f"{m}{ext}")
+        (work / "setup_build.py").write_text(BUILD_SCRIPT)
         try:
             env = dict(os.environ, CFLAGS=cflags(), LDFLAGS="-s")
-            p = subprocess.run([sys.executable, "setup_core.py", ",".join(COMPILED)], cwd=work, env=env,
-                               capture_output=True, text=True, timeout=600)
+            p = subprocess.run([sys.executable, "setup_build.py", ",".join(f"{stage.name}/{m}{ext}" for m in names)],
+                               cwd=work, env=env, capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.TimeoutExpired) as e:
-            _notice(f"compiling the core failed ({e})")
+            notice(f"compiling {what} failed ({e})")
             return None
         suffix = sysconfig.get_config_var("EXT_SUFFIX")
-        built = [work / "core" / f"{m}{suffix}" for m in COMPILED]
+        built = [stage / f"{m}{suffix}" for m in names]
         if p.returncode != 0 or not all(f.is_file() for f in built):
             last = (p.stderr.strip().splitlines() or ["no output"])[-1]
-            _notice(f"compiling the core failed: {last}")
+            notice(f"compiling {what} failed: {last}")
             return None
-        out = Path(tmp) / "core"
-        shutil.copytree(core_dir(), out, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
+        out = Path(tmp) / "out"
+        if keep_py:
+            shutil.copytree(src_dir, out, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
+        else:
+            out.mkdir()
         for f in built:
             shutil.copy2(f, out / f.name)
         (out / OK_FILE).write_text(f"{k}\ncflags={cflags()}\n")

@@ -68,21 +68,24 @@ def check_fmus(scenario, fmu_paths: dict):
     return wiring, list(dict.fromkeys(problems))
 
 
-def build_first(engine: str, fmu_dir=None) -> float:
+def build_first(engine: str, fmu_dir=None) -> tuple[float, str]:
     """Build what ``engine`` needs and is not built yet (the FMUs, with the compiled core, for
-    "fmu"; the compiled core for "direct"): the seconds that took, 0.0 if all was built."""
-    from swarm_fmu_fmus import compiled_core
+    "fmu"; the compiled core for "direct"; the log's compiled encoder for both): the seconds
+    that took and what was built ("" and 0.0 if all was built)."""
+    from swarm_fmu_fmus import compiled_core, compiled_log
     from swarm_fmu_fmus.build import ensure_built, is_current
-    t0 = time.perf_counter()
+    t0, built = time.perf_counter(), []
     if engine == "fmu":
-        if is_current(fmu_dir):
-            return 0.0
-        ensure_built(fmu_dir)
-    else:
-        if compiled_core.is_built():
-            return 0.0
+        if not is_current(fmu_dir):
+            ensure_built(fmu_dir)
+            built.append("the FMUs and the compiled core")
+    elif not compiled_core.is_built():
         compiled_core.build()
-    return time.perf_counter() - t0
+        built.append("the compiled core")
+    if not compiled_log.is_built():
+        compiled_log.build()
+        built.append("the log's encoder")
+    return (time.perf_counter() - t0 if built else 0.0), " and ".join(built)
 
 
 def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant:
@@ -129,7 +132,8 @@ class Outcome:
     wall_s: float               #: the run's wall time, without build_s
     interrupt: BaseException | None = None   #: the Interrupted / KeyboardInterrupt that stopped it
     write_error: BaseException | None = None  #: the McapWriteError if the log could not be written
-    build_s: float = 0.0        #: the time spent first building the FMUs or the compiled core (0: all built)
+    build_s: float = 0.0        #: the time spent first building what the run needs (0: all was built)
+    built: str = ""             #: what was built then (assemble.build_first)
 
     @property
     def t_reached(self) -> float:
@@ -203,7 +207,9 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
     in this one; the same bytes either way."""
     from .procs_policy import background_log
-    args = dict(satellites=[s.name for s in scenario.satellites],
+    from swarm_fmu_fmus import compiled_log
+    encoder = compiled_log.path()
+    args = dict(stepc=None if encoder is None else str(encoder), satellites=[s.name for s in scenario.satellites],
                 links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                 metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
                 components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
@@ -247,11 +253,11 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     it is closed at the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
     t0 = time.perf_counter()
     started = start_log(out, processes) if plant is None else None
-    build_s = 0.0
+    build_s, built = 0.0, ""
     try:
         network = make_network(scenario)
         if plant is None:
-            build_s = build_first(engine, fmu_dir)      # a first run's build: not the run's time
+            build_s, built = build_first(engine, fmu_dir)      # a first run's build: not the run's time
             t0 += build_s
             plant = make_plant(scenario, engine, fmu_dir, processes)
     except BaseException as e:
@@ -270,7 +276,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     except McapWriteError as e:        # the log cannot even be created: nothing was run
         plant.close()
         return Outcome("failed", write_error_message(e), summary, None,
-                       time.perf_counter() - t0, write_error=e, build_s=build_s)
+                       time.perf_counter() - t0, write_error=e, build_s=build_s, built=built)
     except BaseException:
         if started is not None:
             started.discard()          # a no-op once it opened (or failed to open) the log
@@ -306,7 +312,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
             plant.close()              # an instance that went fatal is left alone (fmi.Instance)
     if werr is not None:
         message = write_error_message(werr, message if message != str(werr) else "")
-    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr, build_s)
+    return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr, build_s, built)
 
 
 def write_error_message(e: McapWriteError, also: str = "") -> str:

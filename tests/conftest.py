@@ -28,3 +28,16 @@ def build_pythonfmu(tmp_path_factory):
             cache[script] = next(out.glob("*.fmu"))
         return cache[script]
     return build
+
+
+@pytest.fixture(scope="session")
+def stepc():
+    """The path of the log's compiled step encoder (swarm_fmu_fmus.compiled_log), built into the
+    build cache if it is not there; skipped only where Cython is missing or $SWARM_FMU_PURE_CORE
+    asks for Python (a failed compile fails the test)."""
+    from swarm_fmu_fmus import compiled_log
+    if compiled_log.key() == "pure":
+        pytest.skip("no compiled log encoder: Cython missing or SWARM_FMU_PURE_CORE set")
+    path = compiled_log.build()
+    assert path is not None, "the log's encoder did not compile"
+    return str(path)

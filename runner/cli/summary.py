@@ -14,7 +14,7 @@ def _num(x, fmt):
 
 
 def print_summary(rows, tolerances, wall, sim_time, out, build_s=0.0, built=""):
-    """The end-of-run table (``build_s``: the time ``built``, the FMUs or the compiled core, took
+    """The end-of-run table (``build_s``: the time ``built``, what the run needed first built, took
     to build before the run: said on a line of its own, not in the wall time). Torques: `peak cmd` is the largest |u| component the law commands
     (before the limit), `peak applied` the largest the dynamics gets (after the limit and any
     actuator fault); `saturated`: share of the steps in which the command exceeds u_max."""

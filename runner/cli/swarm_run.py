@@ -258,10 +258,6 @@ def _remake(args) -> int:
                    processes=processes)
 
 
-#: what a first run of each engine builds (assemble.build_first)
-BUILT = {"fmu": "the FMUs and the compiled core", "direct": "the compiled core"}
-
-
 def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=None, processes=1) -> int:
     """Run one scenario as swarm-run does (progress bar, summary table); returns the exit code.
     ``processes`` > 1: the FMU engine's plant over that many processes (runner/plant_procs.py)."""
@@ -324,7 +320,7 @@ def execute(scenario, out, engine="fmu", fmu_dir=None, quiet=False, extra_meta=N
         return code
     if not quiet:
         print_summary(res.summary.table(), res.summary.tolerances, res.wall_s, sim.t_end, out, res.build_s,
-                      BUILT[engine])
+                      res.built)
     return EXIT_OK
 
 

@@ -93,7 +93,8 @@ class _Steps:
 
 class OpenChunk:
     """``append(t, datas, sequence)``: one message per channel of ``channels`` (in that order;
-    a channel may recur), all at log and publish time t. ``finish()``: end the chunk and write
+    a channel may recur), all at log and publish time t; or, with ``fast``, ``begin()`` and
+    ``add()`` of those messages' records made elsewhere. ``finish()``: end the chunk and write
     it out (``Writer.flush``); call it before ``Writer.finish``. The statistics (message counts,
     first and last log times) of a chunk's messages are added when it ends."""
 
@@ -131,13 +132,30 @@ class OpenChunk:
         self._pieces, self._steps, self._size = [], _Steps(len(channels)), 0
         self.append, self.finish = self._append, self._finish
 
-    def _append(self, t, datas, sequence):
-        b, n = self._b, len(self.channels)
+    def begin(self) -> int:
+        """Before a step's records go in (add): the chunk opened if it is new, the records the
+        Writer put into it taken; the offset in the chunk at which the step starts."""
+        b = self._b
         indices = b.message_indices
         if not indices:                                # a new chunk (or the builder was reset)
-            self._pieces, self._steps, self._size = [], _Steps(n), 0
+            self._pieces, self._steps, self._size = [], _Steps(len(self.channels)), 0
             indices.update(self._indices)
         self._take_records()
+        return self._size
+
+    def add(self, t, records: bytes, offsets: bytes):
+        """A step's Message records, made after begin() (stepc.Encoder.records: one per channel
+        of ``channels``, at log time ``t``), and their offsets in the chunk (native uint64)."""
+        self._pieces.append(records)
+        self._size += len(records)
+        self._steps.ts.append(t)
+        self._steps.offsets.frombytes(offsets)
+        self._b.num_messages += len(self.channels)
+
+    def _append(self, t, datas, sequence):
+        n = len(self.channels)
+        self.begin()
+        b = self._b
         lens = list(map(len, datas))
         heads = map(_HEADER.pack, self._opcodes, map((22).__add__, lens), self.channels,
                     repeat(sequence, n), repeat(t, n), repeat(t, n))

@@ -12,11 +12,18 @@ reads back as the same float, nan and inf as null). The links' flags and the /tf
 texts of their own, put into place with one itemgetter. numpy costs some µs per call, so a
 small swarm stays in Python (NUMPY_FROM). write_step's bytes from the same step, either way
 (tests/lib/mcaplog/test_mcap_gathered.py).
+
+Where the compiled step encoder (stepc.pyx) is built, McapRecorder loads it (load_stepc) and
+StepGather.encoder hands it this layout: it does all of the above and the records' headers in C,
+with the same bytes (tests/lib/mcaplog/test_mcap_stepc.py).
 """
 from __future__ import annotations
 
+import importlib.util
+import math
 import operator
 import struct
+import sys
 from array import array
 
 import numpy as np
@@ -33,6 +40,33 @@ _BOOL = (b"false",) + (b"true",) * 255      #: a link flag's byte -> its JSON te
 #: satellites, CPU time, medians of 5): the two forms equal at 64 satellites, numpy 12 % faster
 #: at 128 and the lists 30 % faster at 8; numpy /pairs slower than Python's below 128 pairs
 NUMPY_FROM, NUMPY_PAIRS_FROM = 100, 128
+
+
+def _pair_one(r, b) -> float:
+    """theta (deg) of a pair with sigma_i = r and sigma_j = b, as pair_angles_deg computes it."""
+    return pair_angles_deg([r, b], [(0, 1)])[0]
+
+
+_STEPC = {}                 #: path -> the compiled step encoder's module loaded from it (None: it cannot be)
+
+
+def load_stepc(path):
+    """The compiled step encoder's module at ``path`` (None: none), loaded once per process; None,
+    after one line on stderr, if it cannot be loaded there (another interpreter's build, say)."""
+    if path is None:
+        return None
+    path = str(path)
+    if path not in _STEPC:
+        try:
+            spec = importlib.util.spec_from_file_location("stepc", path)
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            _STEPC[path] = mod
+        except (ImportError, OSError, AttributeError) as e:
+            print(f"swarm-fmu: the compiled log encoder {path} could not be loaded ({e}): writing the log"
+                  f" in Python (slower, the same bytes)", file=sys.stderr)
+            _STEPC[path] = None
+    return _STEPC[path]
 
 
 class StepGather:
@@ -80,6 +114,7 @@ class StepGather:
         for k in range(n + 1):               # the /tf: sec, nsec, the quaternion
             slots += [nf + nb, nf + nb + 1] + list(range(c + 4 * k, c + 4 * k + 4))
         slots += range(d, d + n_extra)
+        self._slots = slots
         self._order = operator.itemgetter(*slots)
         self._numpy = n >= NUMPY_FROM
         self._pairs = list(pairs)
@@ -89,14 +124,26 @@ class StepGather:
             (lambda v, i=extras[0]: (v[i],)) if extras else (lambda v: ()))
         self._sig_at = [STATE_FLOATS * k for k in range(n)] + [STATE_FLOATS * n]
 
-    def texts(self, t: int, values: bytes, link_floats: bytes, link_flags: bytes) -> tuple:
-        """The step's values as JSON texts, in the template's order."""
+    def encoder(self, stepc, messages, channels):
+        """This layout's stepc.Encoder (``stepc``: the compiled module), for the template's
+        ``messages`` (template.pieces) and their ``channels``: the records of the step whose
+        texts are texts()'."""
+        return stepc.Encoder(self.size, self._take, self._pi, self._pj, self._sigmas[:, 0], self._L,
+                             self._extras, self._cut, self._slots, messages, channels, _pair_one,
+                             math.degrees(1.0))     # its factor (CPython: x * (180 / pi))
+
+    def check(self, values: bytes, link_floats: bytes, link_flags: bytes):
+        """ValueError unless the bytes are as long as gather declared."""
         L = self._L
         if len(values) != 8 * self.size:
             raise ValueError(f"values of {len(values)} bytes: not the {self.size} doubles gather declared")
         if len(link_floats) != 16 * L or len(link_flags) != 4 * L:
             raise ValueError(f"link bytes of {len(link_floats)} and {len(link_flags)}: not 16 and 4 per link"
                              f" ({L} links)")
+
+    def texts(self, t: int, values: bytes, link_floats: bytes, link_flags: bytes) -> tuple:
+        """The step's values as JSON texts, in the template's order."""
+        self.check(values, link_floats, link_flags)
         out = (self._floats_numpy if self._numpy else self._floats)(values, link_floats)
         out += map(_BOOL.__getitem__, link_flags)
         sec, nsec = divmod(t, _NS)

@@ -73,3 +73,29 @@ def register(w, satellites, links, pair_names, components, xyz):
                                     for b, n in fields) + "}")
     # One template for the whole step, every value a %s; JSON text never holds a raw newline.
     return cids, "\n".join(parts).encode()
+
+
+def pieces(template: bytes) -> list[list[bytes]]:
+    """The template's messages (its lines), each as the literal pieces around its values (one
+    more than its %s), with %% read as %."""
+    out = []
+    for line in template.split(b"\n"):
+        parts, lit, k = [], bytearray(), 0
+        while k < len(line):
+            at = line.find(b"%", k)
+            if at < 0:
+                lit += line[k:]
+                break
+            lit += line[k:at]
+            code = line[at + 1:at + 2]
+            if code == b"s":
+                parts.append(bytes(lit))
+                lit = bytearray()
+            elif code == b"%":
+                lit += b"%"
+            else:
+                raise ValueError(f"template: %{code.decode(errors='replace')} is not %s or %%")
+            k = at + 2
+        parts.append(bytes(lit))
+        out.append(parts)
+    return out

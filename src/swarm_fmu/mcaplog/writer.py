@@ -26,8 +26,8 @@ from . import chunk, recovery
 from .links import STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata  # noqa: F401 (LinkColumns: the API)
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
 from ..analysis import pair_angles_deg
-from .gathered import StepGather
-from .template import register
+from .gathered import StepGather, load_stepc
+from .template import pieces, register
 from .tf import layout
 from .values import step_values
 
@@ -76,11 +76,14 @@ class McapRecorder:
     :param chunk_size: uncompressed bytes per zstd chunk.
     :param zstd_level: the chunks' zstd compression level (1: as small as 3 on these messages,
         in half the time; benchmarks/bench_mcap.py).
+    :param stepc: the path of the compiled step encoder (stepc.pyx, built by swarm-fmu's build:
+        swarm_fmu_fmus.compiled_log), with which write_raw makes a step's records in C; None,
+        or where it cannot be loaded (one line on stderr then): in Python. The same bytes.
     """
 
     def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
                  tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20, components=(), pairs=None,
-                 zstd_level: int = 1):
+                 zstd_level: int = 1, stepc=None):
         sats, lks = _check_names(satellites, links)
         #: extra components' outputs: ((topic, ((field, size), ...)), ...), written by write_step(extras=)
         self._components = tuple((str(t), tuple((str(b), int(n)) for b, n in fields)) for t, fields in components)
@@ -107,6 +110,8 @@ class McapRecorder:
         self._last_t = None
         self._pair_index = None  #: measures_pairs' (i, j), or None: write_step is given the pairs
         self._gathered = None    #: gather's StepGather, or None
+        self._stepc = load_stepc(stepc)
+        self._encoder = None     #: the StepGather's stepc.Encoder, or None: write_raw in Python
 
         self._error = None       #: the McapWriteError that stopped writing, if any
         #: (part's offset, steps, last t, Writer state) after the last complete chunk
@@ -230,8 +235,10 @@ class McapRecorder:
         """Declare where write_raw's values are: ``size`` doubles; per satellite the indexes of
         its flat state's 22 floats (write_step's flat order), the 6 of sigma_RN and omega_RN_R,
         the extras' (gathered.StepGather). Raises ValueError for indexes that do not fit."""
-        self._gathered = StepGather(size, states, reference, extras, self._n, len(self._links), self._n_extra,
-                                    self._pair_index)
+        self._gathered = g = StepGather(size, states, reference, extras, self._n, len(self._links), self._n_extra,
+                                        self._pair_index)
+        self._encoder = (g.encoder(self._stepc, pieces(self._template), self._cids)   # (pairs: measures_pairs)
+                         if self._stepc is not None and self._chunk.fast and self._pair_index is not None else None)
 
     def write_raw(self, t_ns, values: bytes, link_floats: bytes, link_flags: bytes):
         """write_step, the step gathered from ``values`` (native doubles, where gather() said),
@@ -243,7 +250,17 @@ class McapRecorder:
         t = self._check_time(t_ns)
         if self._gathered is None or self._pair_index is None:
             raise ValueError("write_raw before " + ("gather" if self._gathered is None else "measures_pairs"))
-        self._add(t, self._template % self._gathered.texts(t, values, link_floats, link_flags))
+        if self._encoder is None:
+            self._add(t, self._template % self._gathered.texts(t, values, link_floats, link_flags))
+            return
+        self._gathered.check(values, link_floats, link_flags)
+        if self._error is not None:
+            raise self._error
+        ch = self._chunk
+        records, offsets, size = self._encoder.records(t, self._steps & 0xFFFFFFFF, values, link_floats,
+                                                       link_flags, ch.begin())
+        ch.add(t, records, offsets)
+        self._added(t, size)
 
     def _check_time(self, t_ns) -> int:
         if self._closed:
@@ -259,9 +276,14 @@ class McapRecorder:
         if self._error is not None:
             raise self._error
         self._append(t, data.split(b"\n"), self._steps & 0xFFFFFFFF)
+        self._added(t, len(data))
+
+    def _added(self, t, size: int):
+        """A step of ``size`` bytes of template text is in the open chunk: counted, and the chunk
+        ended when it is full."""
         self._steps += 1
         self._last_t = t
-        self._pending += len(data) + self._overhead
+        self._pending += size + self._overhead
         if self._pending > self._chunk_size:
             try:
                 self._finish_chunk()             # one chunk, ending with this step

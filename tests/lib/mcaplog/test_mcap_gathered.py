@@ -52,9 +52,15 @@ def _plant(n, rng, size_extra=7):
     return size, perm, layout, ref, extras
 
 
+@pytest.fixture(params=["python", "compiled"])
+def encoder(request):
+    """write_raw's encoder: None (gathered.py and chunk.py in Python) or the compiled one's path."""
+    return None if request.param == "python" else request.getfixturevalue("stepc")
+
+
 @pytest.mark.parametrize("form", ["python", "numpy", "python, numpy pairs"])
 @pytest.mark.parametrize("subset", [False, True])
-def test_write_raw_writes_write_steps_bytes(tmp_path, monkeypatch, form, subset):
+def test_write_raw_writes_write_steps_bytes(tmp_path, monkeypatch, form, subset, encoder):
     n = 9
     sats = tuple(f"s{k}" for k in range(n))
     links = tuple((sats[k], sats[(k + 1) % n]) for k in range(n)) + (("s0", "s5"),)
@@ -68,10 +74,12 @@ def test_write_raw_writes_write_steps_bytes(tmp_path, monkeypatch, form, subset)
     rng = np.random.default_rng(7)
     size, perm, layout, ref, extras = _plant(n, rng)
     a = McapRecorder(tmp_path / "a.mcap", sats, links, components=comps, pairs=names, chunk_size=20_000)
-    b = McapRecorder(tmp_path / "b.mcap", sats, links, components=comps, pairs=names, chunk_size=20_000)
+    b = McapRecorder(tmp_path / "b.mcap", sats, links, components=comps, pairs=names, chunk_size=20_000,
+                     stepc=encoder)
     b.measures_pairs(None if not subset else idx)
     b.gather(size, layout, ref, extras)
     assert b._gathered._numpy is (form == "numpy")
+    assert (b._encoder is None) is (encoder is None)
     for k in range(120):
         v = (rng.random(size) * 0.8 - 0.4)
         v[perm[3]], v[perm[5]], v[perm[30]] = np.nan, -0.0, np.inf     # a state, a sigma, another
@@ -96,11 +104,11 @@ def test_write_raw_writes_write_steps_bytes(tmp_path, monkeypatch, form, subset)
     assert list(log["/pairs"].columns) == [f"{sats[i]}-{sats[j]}" for i, j in idx]
 
 
-def test_a_step_write_raw_cannot_take_is_refused_and_nothing_is_written(tmp_path, swarm):
+def test_a_step_write_raw_cannot_take_is_refused_and_nothing_is_written(tmp_path, swarm, encoder):
     n = 22 * len(swarm.SATS)
     layout = [range(22 * i, 22 * (i + 1)) for i in range(len(swarm.SATS))]
     links = (bytes(16 * len(swarm.LINKS)), bytes(4 * len(swarm.LINKS)))
-    rec = McapRecorder(tmp_path / "x.mcap", swarm.SATS, swarm.LINKS)
+    rec = McapRecorder(tmp_path / "x.mcap", swarm.SATS, swarm.LINKS, stepc=encoder)
     rec.write_step(*swarm.step(0))
     with pytest.raises(ValueError, match="write_raw before gather"):
         rec.write_raw(10_000_000, bytes(8 * (n + 6)), *links)

@@ -1,0 +1,118 @@
+"""The log's compiled step encoder (mcaplog/stepc.pyx) against the Python it replaces
+(gathered.py, template.py, chunk.py): the same file byte for byte, for a large swarm too (whose
+Python path is numpy), names that need escaping, special floats, flags other than 0 and 1 and
+chunks ended at many steps; a build that cannot be loaded falls back to Python with one line;
+a layout the Encoder cannot take is refused."""
+import numpy as np
+import pytest
+
+from swarm_fmu.mcaplog import McapRecorder, gathered, read_mcap
+from swarm_fmu.mcaplog.template import pieces
+
+
+def _write(path, sats, links, steps, stepc, pairs=None, idx=None, comps=(), chunk_size=1 << 16):
+    """Write ``steps`` (values, link floats, link flags) by write_raw; the recorder, closed."""
+    n = len(sats)
+    size = 22 * n + 6 + sum(k for _, f in comps for _, k in f)
+    rec = McapRecorder(path, sats, links, pairs=pairs, components=comps, chunk_size=chunk_size, stepc=stepc)
+    rec.measures_pairs(idx)
+    rec.gather(size, [range(22 * i, 22 * (i + 1)) for i in range(n)], range(22 * n, 22 * n + 6),
+               range(22 * n + 6, size))
+    used = rec._encoder is not None
+    for k, step in enumerate(steps):
+        rec.write_raw(k * 10_000_000 + 7, *step)
+    rec.close()
+    return used
+
+
+def _steps(rng, n, L, count, size):
+    out = []
+    for k in range(count):
+        v = rng.uniform(-1, 1, size) * [1e-300, 1e-5, 0.3, 1.0, 7.0, 1e200][k % 6]
+        v[3], v[5], v[40 % size] = np.nan, -0.0, np.inf
+        if k % 4 == 0 and n > 2:                  # sat2's sigma the shadow of sat1's: den = 0
+            s1 = v[22:25]
+            with np.errstate(all="ignore"):
+                v[44:47] = -s1 / (s1 @ s1)
+        flags = rng.integers(0, 3, 4 * L).astype(np.uint8)      # 2: true, as bool() reads it
+        out.append((v.tobytes(), rng.uniform(0, 3, 2 * L).tobytes(), flags.tobytes()))
+    return out
+
+
+@pytest.mark.parametrize("n, links", [(1, "none"), (5, "all"), (130, "ring")])
+def test_compiled_records_are_the_python_ones_byte_for_byte(tmp_path, stepc, n, links):
+    sats = tuple(f"sat{k}" for k in range(n))
+    lk = {"none": (), "all": tuple((a, b) for a in sats for b in sats if a != b),
+          "ring": tuple((sats[k], sats[(k + 1) % n]) for k in range(n))}[links]
+    comps = [("/sat/sat0/wheels", (("h_B", 3), ("power", 1)))]
+    rng = np.random.default_rng(n)
+    steps = _steps(rng, n, len(lk), 60, 22 * n + 10)
+    assert not _write(tmp_path / "py.mcap", sats, lk, steps, None, comps=comps, chunk_size=30_000)
+    assert _write(tmp_path / "c.mcap", sats, lk, steps, stepc, comps=comps, chunk_size=30_000)
+    data = (tmp_path / "c.mcap").read_bytes()
+    assert data == (tmp_path / "py.mcap").read_bytes()
+    log = read_mcap(tmp_path / "c.mcap")
+    assert len(log[f"/sat/sat{n - 1}/state"]) == 60 and len(log["/tf"]) == 60 * (n + 1)
+    if n == 130:                                  # many chunks, and numpy on the Python side
+        assert data.count(b"zstd") > 10
+
+
+def test_names_that_need_escaping_and_a_pair_subset(tmp_path, stepc):
+    sats = ("a%s", 'b"%%', "c\\d", "é%d")
+    lk = (("a%s", 'b"%%'), ("é%d", "c\\d"))
+    idx = [(0, 1), (2, 3)]
+    names = [f"{sats[i]}-{sats[j]}" for i, j in idx]
+    steps = _steps(np.random.default_rng(1), 4, 2, 30, 22 * 4 + 6)
+    _write(tmp_path / "py.mcap", sats, lk, steps, None, names, idx)
+    assert _write(tmp_path / "c.mcap", sats, lk, steps, stepc, names, idx)
+    assert (tmp_path / "c.mcap").read_bytes() == (tmp_path / "py.mcap").read_bytes()
+    assert list(read_mcap(tmp_path / "c.mcap")["/pairs"].columns) == names
+
+
+def test_template_pieces_put_back_are_the_template(tmp_path):
+    rec = McapRecorder(tmp_path / "x.mcap", ("p%s", "q%%x"), (("p%s", "q%%x"),))
+    tmpl = rec._template
+    rec.close()
+    values = [b"<%d>" % k for k in range(tmpl.count(b"%s") - tmpl.count(b"%%s"))]
+    it = iter(values)
+    rebuilt = b"\n".join(b"".join(p + (next(it) if k < len(ps) - 1 else b"") for k, p in enumerate(ps))
+                         for ps in pieces(tmpl))
+    assert rebuilt == tmpl % tuple(values)
+    with pytest.raises(ValueError, match="%d is not %s"):
+        pieces(b"a%db")
+
+
+def test_a_build_that_cannot_be_loaded_falls_back_to_python_with_one_line(tmp_path, capsys, swarm):
+    bad = tmp_path / "stepc.cpython-311-x86_64-linux-gnu.so"
+    bad.write_bytes(b"not an ELF file")
+    n = len(swarm.SATS)
+    rec = McapRecorder(tmp_path / "x.mcap", swarm.SATS, swarm.LINKS, stepc=bad)
+    McapRecorder(tmp_path / "y.mcap", swarm.SATS, swarm.LINKS, stepc=bad).close()   # said once
+    rec.measures_pairs(None)
+    rec.gather(22 * n + 6, [range(22 * i, 22 * (i + 1)) for i in range(n)], range(22 * n, 22 * n + 6))
+    assert rec._encoder is None
+    rec.write_raw(0, bytes(8 * (22 * n + 6)), bytes(16 * len(swarm.LINKS)), bytes(4 * len(swarm.LINKS)))
+    rec.close()
+    err = capsys.readouterr().err
+    assert err.count("could not be loaded") == 1 and "writing the log in Python" in err
+    assert len(read_mcap(tmp_path / "x.mcap")["/pairs"]) == 1
+    gathered._STEPC.pop(str(bad))
+
+
+def test_a_layout_the_encoder_cannot_take_is_refused(stepc):
+    mod = gathered.load_stepc(stepc)
+    good = dict(size=28, take=list(range(28)), pi=[], pj=[], sigmas=[0, 22], n_links=0, extras=[],
+                cut=(28, 28, 28, 36), slots=list(range(36)), messages=[[b"{"] + [b","] * 35 + [b"}"]],
+                channels=[1], pair_one=None, degrees=57.29577951308232)
+    mod.Encoder(**good)
+    for change, why in [(dict(take=list(range(1, 29))), "index out of range"),
+                        (dict(sigmas=[0, 26]), "index out of range"),
+                        (dict(cut=(28, 28, 28, 40)), "cut does not fit"),
+                        (dict(slots=[0] * 35 + [38]), "slot out of range"),
+                        (dict(messages=[[b"{", b"}"]]), "pieces do not fit"),
+                        (dict(channels=[1, 2]), "one channel per message")]:
+        with pytest.raises(ValueError, match=why):
+            mod.Encoder(**{**good, **change})
+    enc = mod.Encoder(**good)
+    with pytest.raises(ValueError, match="not the 28 doubles"):
+        enc.records(0, 0, bytes(8 * 27), b"", b"", 0)
