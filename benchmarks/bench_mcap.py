@@ -17,7 +17,8 @@ alone. Then, per logged step (µs, medians, interleaved):
     4 MiB;
   * the two forms in which McapSink hands a step over (the same bytes): the lists it built before
     (flat states, LinkColumns, /pairs measured in the sink) into write_step, against the plant's
-    values and the network's link bytes into write_raw (CPU time; close included).
+    values and the network's link bytes into write_raw (CPU time; close included); and write_raw
+    with the compiled step encoder (mcaplog/stepc.pyx, built here if it is not), the same bytes.
 Inputs: random full-precision floats (default), or --inputs paper: what McapSink hands the
 recorder over scenarios/paper.yaml's first 20 s (direct engine, every log_every steps).
 """
@@ -295,21 +296,30 @@ def sink_forms(folder, sats, links, inputs, runs):
         rec.close()
         return (time.process_time() - t0) / len(frames) * 1e6
 
-    def raw(path):
-        rec = McapRecorder(path, sats, links, pairs=names)
+    def raw(path, stepc=None):
+        rec = McapRecorder(path, sats, links, pairs=names, stepc=stepc)
         rec.measures_pairs(idx)
         rec.gather(size, layout, range(22 * n, size))
+        assert (rec._encoder is not None) is (stepc is not None)
         t0 = time.process_time()
         for k, (_, _, fr) in enumerate(frames):
             rec.write_raw(k * 10_000_000, *fr)
         rec.close()
         return (time.process_time() - t0) / len(frames) * 1e6
 
-    got = {"write_step (lists, pairs in the sink)": [], "write_raw (values and link bytes)": []}
+    from swarm_fmu_fmus import compiled_log
+    stepc = compiled_log.build()
+    forms = {"write_step (lists, pairs in the sink)": lambda: classic(folder / "classic.mcap"),
+             "write_raw (values and link bytes)": lambda: raw(folder / "raw.mcap")}
+    if stepc is not None:
+        forms["write_raw, compiled encoder (stepc)"] = lambda: raw(folder / "stepc.mcap", str(stepc))
+    got = {name: [] for name in forms}
     for _ in range(runs):
-        got["write_step (lists, pairs in the sink)"].append(classic(folder / "classic.mcap"))
-        got["write_raw (values and link bytes)"].append(raw(folder / "raw.mcap"))
+        for name, fn in forms.items():
+            got[name].append(fn())
     assert (folder / "classic.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
+    if stepc is not None:
+        assert (folder / "stepc.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
     med = {k: statistics.median(v) for k, v in got.items()}
     base = med["write_step (lists, pairs in the sink)"]
     print(f"the sink's step into the log, whole (pairs, encoder, chunk, close), µs per logged step of CPU time,"
