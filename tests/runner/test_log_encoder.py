@@ -33,3 +33,18 @@ def test_the_run_uses_the_compiled_encoder_and_logs_the_same_bytes(tmp_path, mon
     assert used == [True, False]
     assert a.status == b.status == "ok"
     assert (tmp_path / "c.mcap").read_bytes() == (tmp_path / "py.mcap").read_bytes()
+
+
+def test_a_sweeps_runs_use_it_too(tmp_path, monkeypatch, fmu_dir, stepc):
+    from swarm_fmu_runner.cli.swarm_run import main
+    monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "0")
+    used, close = [], writer.McapRecorder.close
+
+    def closing(rec, *args, **kwargs):
+        used.append(rec._encoder is not None)
+        return close(rec, *args, **kwargs)
+    monkeypatch.setattr(writer.McapRecorder, "close", closing)
+    assert main([str(SCENARIOS / "montecarlo.yaml"), "-q", "--workers", "0", "--fmu-dir", str(fmu_dir),
+                 "-o", str(tmp_path / "sweep"), "--set", "sweep.runs=2", "--set", "simulation.t_end=0.3"]) == 0
+    assert used == [True, True]
+    assert len(list((tmp_path / "sweep").glob("run-*.mcap"))) == 2

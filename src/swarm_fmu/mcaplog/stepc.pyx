@@ -249,6 +249,8 @@ cdef class Encoder:
         for m in range(self.n_msgs):
             head = used
             offs[m] = base + <uint64_t>used
+            if used + HEADER > cap:
+                raise ValueError("Encoder: the records outgrew their buffer")
             used += HEADER
             for q in range(self.msg_slots[m] + 1):
                 nlit = self.lit_off[piece + 1] - self.lit_off[piece]
