@@ -81,7 +81,8 @@ def logging_share(repeats, tmp, t_end=100.0):
     """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, both
     with the run summary's sink (as swarm-run runs it: what the log adds to the run), the
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
-    where a core is free); from opening the log to closing it. Medians of: the wall time, this
+    where a core is free); from opening the log to closing it; which of the two goes first
+    alternates from one repeat to the next. Medians of: the wall time, this
     process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
     time inside the sink on the steps it logs and in the close, and the CPU time of the log's
     own process (0 in process).
@@ -102,7 +103,8 @@ def logging_share(repeats, tmp, t_end=100.0):
     got = {True: [], False: []}
     kind = None
     for i in range(repeats):
-        for log in (True, False):
+        for log in ((True, False) if i % 2 == 0 else (False, True)):    # alternated: the second of
+            # two back-to-back runs here is often the faster (bench_processes.py found it)
             path = Path(tmp) / f"x{i}.mcap"
             started = start_log(path) if log else None   # as execute(): forked before the plant is made
             plant, net = make_plant(sc, "fmu"), make_network(sc)
