@@ -1,5 +1,6 @@
-"""The build cache stays small: of the FMU sets (``fmus/<source hash>``) and compiled cores
-(``core/<key>``), only the KEEP used most recently are kept.
+"""The build cache stays small: of the FMU sets (``fmus/<source hash>``), compiled cores
+(``core/<key>``) and compiled log encoders (``logstep/<key>``), only the KEEP of each kind used
+most recently are kept.
 
 Every edit of the FMUs' or the core's sources is a new folder (its hash); without pruning the
 cache grew by one FMU set (~1 MB) and one core (~2 MB) per edit: 30 folders after a day's work.
