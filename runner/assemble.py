@@ -78,14 +78,15 @@ def build_first(engine: str, fmu_dir=None) -> tuple[float, str]:
     if engine == "fmu":
         if not is_current(fmu_dir):
             ensure_built(fmu_dir)
-            built.append("the FMUs and the compiled core")
+            built += ["the FMUs", "the compiled core"]
     elif not compiled_core.is_built():
         compiled_core.build()
         built.append("the compiled core")
     if not compiled_log.is_built():
         compiled_log.build()
         built.append("the log's encoder")
-    return (time.perf_counter() - t0 if built else 0.0), " and ".join(built)
+    what = " and ".join(filter(None, (", ".join(built[:-1]), built[-1]))) if built else ""
+    return (time.perf_counter() - t0 if built else 0.0), what
 
 
 def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant:

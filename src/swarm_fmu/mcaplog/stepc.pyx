@@ -142,7 +142,7 @@ cdef class Encoder:
         self.buf_obj = bytearray(self.cap + 1)
         self.pair_one, self.degrees = pair_one, degrees
 
-    cdef void _floats(self, const double *v, const double *lf):
+    cdef void _floats(self, const double *v, const double *lf) noexcept:
         cdef double *F = self.Fv
         cdef Py_ssize_t k, i, j
         cdef double r1, r2, r3, b1, b2, b3, nr, nb, den, cr, cb, x1, x2, x3, n, s1, s2, s3, n2, dd
