@@ -1,7 +1,7 @@
 """The log's compiled step encoder (mcaplog/stepc.pyx) against the Python it replaces
 (gathered.py, template.py, chunk.py): the same file byte for byte, for a large swarm too (whose
 Python path is numpy), names that need escaping, special floats, flags other than 0 and 1 and
-chunks ended at many steps; a build that cannot be loaded falls back to Python with one line;
+chunks ended at many steps, and any layout of up to 7 satellites with any floats (hypothesis); a build that cannot be loaded falls back to Python with one line;
 a layout the Encoder cannot take is refused."""
 import numpy as np
 import pytest
@@ -116,3 +116,43 @@ def test_a_layout_the_encoder_cannot_take_is_refused(stepc):
     enc = mod.Encoder(**good)
     with pytest.raises(ValueError, match="not the 28 doubles"):
         enc.records(0, 0, bytes(8 * 27), b"", b"", 0)
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+
+@st.composite
+def _layouts(draw):
+    """A swarm of 1-7 satellites, any links, any pair subset, 0-2 components, a chunk size."""
+    n = draw(st.integers(1, 7))
+    sats = tuple(f"s{k}" for k in range(n))
+    every = [(a, b) for a in sats for b in sats if a != b]
+    links = tuple(draw(st.lists(st.sampled_from(every), unique=True, max_size=12))) if every else ()
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    idx = sorted(draw(st.lists(st.sampled_from(pairs), unique=True))) if pairs and draw(st.booleans()) else None
+    comps = [(f"/sat/{sats[c]}/extra{c}", tuple((f"f{k}", draw(st.sampled_from([1, 3]))) for k in range(draw(st.integers(1, 3)))))
+             for c in range(draw(st.integers(0, min(2, n))))]
+    return sats, links, idx, comps, draw(st.sampled_from([2_000, 50_000, 1 << 20]))
+
+
+_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from([0.0, -0.0, 1e-320, 5e-324])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(layout=_layouts(), data=st.data())
+def test_any_layout_and_any_floats_give_the_python_bytes(tmp_path_factory, stepc, layout, data):
+    sats, links, idx, comps, chunk_size = layout
+    n, L = len(sats), len(links)
+    size = 22 * n + 6 + sum(k for _, f in comps for _, k in f)
+    names = None if idx is None else [f"{sats[i]}-{sats[j]}" for i, j in idx]
+    steps = []
+    for _ in range(data.draw(st.integers(1, 12))):
+        v = np.array(data.draw(st.lists(_FLOATS, min_size=size, max_size=size)))
+        lf = np.array(data.draw(st.lists(_FLOATS, min_size=2 * L, max_size=2 * L)))
+        flags = bytes(data.draw(st.lists(st.integers(0, 255), min_size=4 * L, max_size=4 * L)))
+        steps.append((v.tobytes(), lf.tobytes(), flags))
+    folder = tmp_path_factory.mktemp("any")
+    with np.errstate(all="ignore"):
+        _write(folder / "py.mcap", sats, links, steps, None, names, idx, comps, chunk_size)
+        assert _write(folder / "c.mcap", sats, links, steps, stepc, names, idx, comps, chunk_size)
+    assert (folder / "c.mcap").read_bytes() == (folder / "py.mcap").read_bytes()
