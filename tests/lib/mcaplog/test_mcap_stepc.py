@@ -1,7 +1,8 @@
 """The log's compiled step encoder (mcaplog/stepc.pyx) against the Python it replaces
 (gathered.py, template.py, chunk.py): the same file byte for byte, for a large swarm too (whose
 Python path is numpy), names that need escaping, special floats, flags other than 0 and 1 and
-chunks ended at many steps, and any layout of up to 7 satellites with any floats (hypothesis); a build that cannot be loaded falls back to Python with one line;
+chunks ended at many steps, any layout of up to 7 satellites with any floats (hypothesis), and
+a disk that fills mid-run (the same .failed.mcap); a build that cannot be loaded falls back to Python with one line;
 a layout the Encoder cannot take is refused."""
 import numpy as np
 import pytest
@@ -156,3 +157,44 @@ def test_any_layout_and_any_floats_give_the_python_bytes(tmp_path_factory, stepc
         _write(folder / "py.mcap", sats, links, steps, None, names, idx, comps, chunk_size)
         assert _write(folder / "c.mcap", sats, links, steps, stepc, names, idx, comps, chunk_size)
     assert (folder / "c.mcap").read_bytes() == (folder / "py.mcap").read_bytes()
+
+
+def test_a_disk_that_fills_mid_run_leaves_the_same_failed_log_with_either_encoder(tmp_path, stepc, monkeypatch):
+    import errno
+    import os
+
+    from swarm_fmu.mcaplog import read_metadata, recovery
+    from swarm_fmu.mcaplog.writer import McapWriteError
+    n, sats = 3, ("a", "b", "c")
+    links = (("a", "b"), ("b", "c"), ("c", "a"))
+    steps = _steps(np.random.default_rng(5), n, 3, 80, 22 * n + 6)
+    budget = [None]
+
+    def write(fd, data):                      # after the budget, the disk is full
+        if budget[0] is not None:
+            if budget[0] <= 0:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            data = data[:budget[0]]
+            budget[0] -= len(data)
+        return os.write(fd, data)
+    monkeypatch.setattr(recovery, "_write", write)
+    got = {}
+    for name, enc in (("py", None), ("c", stepc)):
+        budget[0] = None
+        rec = McapRecorder(tmp_path / f"{name}.mcap", sats, links, chunk_size=6000, stepc=enc)
+        rec.measures_pairs(None)
+        rec.gather(22 * n + 6, [range(22 * i, 22 * (i + 1)) for i in range(n)], range(22 * n, 22 * n + 6))
+        assert (rec._encoder is None) is (enc is None)
+        with pytest.raises(McapWriteError) as e:
+            for k, step in enumerate(steps):
+                if k == 40:
+                    budget[0] = 3000              # the next chunk gets 3000 bytes, then ENOSPC
+                rec.write_raw(k * 10_000_000, *step)
+        budget[0] = None                          # the cut-back frees the failed chunk's bytes
+        with pytest.raises(McapWriteError) as e2:
+            rec.close("ok")
+        assert e2.value is e.value and e.value.finalized
+        got[name] = (e.value.t_ns, e.value.steps_kept, (tmp_path / f"{name}.failed.mcap").read_bytes())
+    assert got["c"] == got["py"]
+    assert 0 < got["c"][1] < 80
+    assert read_metadata(tmp_path / "c.failed.mcap")["swarm_fmu_status"]["status"] == "failed"
