@@ -2,10 +2,11 @@
 from swarm_fmu_runner.cli.swarm_fmu import main
 
 
-def test_build_then_validate_is_clean(tmp_path, capsys):
+def test_build_then_validate_is_clean(tmp_path, capsys, stepc):
     assert main(["build", "-o", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
         "AttitudeController.fmu", "AttitudeReference.fmu", "ReactionWheels.fmu", "SatelliteDynamics.fmu"]
+    assert f"built the log's compiled encoder: {stepc}" in capsys.readouterr().out
     assert main(["validate", str(tmp_path)]) == 0
     assert capsys.readouterr().out.count("no problems found") == 4
 
