@@ -17,8 +17,8 @@ alone. Then, per logged step (µs, medians, interleaved):
     4 MiB;
   * the two forms in which McapSink hands a step over (the same bytes): the lists it built before
     (flat states, LinkColumns, /pairs measured in the sink) into write_step, against the plant's
-    values and the network's link bytes into write_raw (CPU time; close included); and write_raw
-    with the compiled step encoder (mcaplog/stepc.pyx, built here if it is not), the same bytes.
+    values and the network's link bytes into write_raw (CPU time; close included); and both with
+    the compiled step encoder (mcaplog/stepc.pyx, built here if it is not), the same bytes.
 Inputs: random full-precision floats (default), or --inputs paper: what McapSink hands the
 recorder over scenarios/paper.yaml's first 20 s (direct engine, every log_every steps).
 """
@@ -286,8 +286,8 @@ def sink_forms(folder, sats, links, inputs, runs):
         frames.append((flat, cols, raw))
     layout = [range(22 * i, 22 * (i + 1)) for i in range(n)]
 
-    def classic(path):
-        rec = McapRecorder(path, sats, links, pairs=names)
+    def classic(path, stepc=None):
+        rec = McapRecorder(path, sats, links, pairs=names, stepc=stepc)
         t0 = time.process_time()
         for k, (flat, cols, _) in enumerate(frames):
             states = [flat[22 * i:22 * (i + 1)] for i in range(n)]
@@ -312,6 +312,7 @@ def sink_forms(folder, sats, links, inputs, runs):
     forms = {"write_step (lists, pairs in the sink)": lambda: classic(folder / "classic.mcap"),
              "write_raw (values and link bytes)": lambda: raw(folder / "raw.mcap")}
     if stepc is not None:
+        forms["write_step, compiled encoder (stepc)"] = lambda: classic(folder / "stepc-step.mcap", str(stepc))
         forms["write_raw, compiled encoder (stepc)"] = lambda: raw(folder / "stepc.mcap", str(stepc))
     got = {name: [] for name in forms}
     for _ in range(runs):
@@ -320,6 +321,7 @@ def sink_forms(folder, sats, links, inputs, runs):
     assert (folder / "classic.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
     if stepc is not None:
         assert (folder / "stepc.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
+        assert (folder / "stepc-step.mcap").read_bytes() == (folder / "raw.mcap").read_bytes()
     med = {k: statistics.median(v) for k, v in got.items()}
     base = med["write_step (lists, pairs in the sink)"]
     print(f"the sink's step into the log, whole (pairs, encoder, chunk, close), µs per logged step of CPU time,"

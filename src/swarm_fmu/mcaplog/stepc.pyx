@@ -6,7 +6,9 @@ It is compiled once per machine, with the compiled core (swarm_fmu_fmus.compiled
 could not be, gathered.py and chunk.py do this work in Python, and they are its oracle: the tests
 require the same bytes from both (tests/lib/mcaplog/test_mcap_stepc.py).
 
-What it does per step, for ``Encoder.records(t, sequence, values, link_floats, link_flags, base)``:
+What it does per step, for ``Encoder.records(t, sequence, values, link_floats, link_flags, base)``
+(McapRecorder.write_raw; ``text_encoder(...).text_records(t, sequence, text, base)`` does the last
+part for write_step, whose values come as lists, from their orjson text):
 
 * the step's floats into one float64 array, in the template's order of floats (gathered.py):
   the states and the reference taken from the values, /pairs with core.mrp.relative and
@@ -68,7 +70,8 @@ cdef class Encoder:
     source (a float's index; then the flags, column by column; then sec and nsec);
     ``messages``: per message, its template pieces (one more than its values); ``channels``:
     per message, its channel; ``pair_one(i, j)``: the angle of a pair through the shadow set;
-    ``degrees``: math.degrees' factor."""
+    ``degrees``: math.degrees' factor. ``texts`` (text_encoder): no layout, and the template's
+    ``texts`` values come as one JSON text (text_records)."""
 
     cdef int size, n_take, n_pairs, n_sig, n_links, n_extra, a, b, c, d, nf, n_slots, n_msgs, n_shadow
     cdef object F, keep, lits, pair_one, buf_obj
@@ -86,9 +89,10 @@ cdef class Encoder:
     cdef Py_ssize_t *length
     cdef double degrees
     cdef Py_ssize_t lit_total, cap
+    cdef bint texts_only
 
     def __init__(self, int size, take, pi, pj, sigmas, int n_links, extras, cut, slots, messages,
-                 channels, pair_one, double degrees):
+                 channels, pair_one, double degrees, Py_ssize_t texts=-1):
         arrays = [np.ascontiguousarray(x, dtype=np.intp).reshape(-1) for x in (take, pi, pj, sigmas, extras)]
         a, b, c, d = cut
         n_sig = len(arrays[3])
@@ -103,6 +107,11 @@ cdef class Encoder:
         self.n_sig, self.n_links, self.n_extra = n_sig, n_links, len(arrays[4])
         self.a, self.b, self.c, self.d = a, b, c, d
         self.nf = d + self.n_extra
+        self.texts_only = texts >= 0         # text_encoder's: every slot a value's text, in order
+        if self.texts_only:
+            if self.nf or n_links:
+                raise ValueError("Encoder: a texts' encoder has no layout")
+            self.nf = texts
         slots = np.ascontiguousarray(slots, dtype=np.intp).reshape(-1)
         if len(slots) and (slots.min() < 0 or slots.max() >= self.nf + 4 * n_links + 2):
             raise ValueError("Encoder: a slot out of range")
@@ -206,7 +215,11 @@ cdef class Encoder:
 
     def records(self, uint64_t t, uint64_t sequence, bytes values, bytes link_floats, bytes link_flags,
                 uint64_t base):
+        """The step's records from the plant's values and the link bytes (gathered.StepGather's
+        layout): (records, offsets, the template text's length)."""
         cdef Py_ssize_t L = self.n_links
+        if self.texts_only:
+            raise ValueError("Encoder: made for texts (text_records)")
         if PyBytes_GET_SIZE(values) != 8 * self.size:
             raise ValueError(f"values of {len(values)} bytes: not the {self.size} doubles gather declared")
         if PyBytes_GET_SIZE(link_floats) != 16 * L or PyBytes_GET_SIZE(link_flags) != 4 * L:
@@ -216,22 +229,47 @@ cdef class Encoder:
         if self.n_shadow:
             self._shadowed()
         cdef bytes text = dumps(self.F, option=OPT_SERIALIZE_NUMPY)
+        self._split(text)
+        return self._fill(t, sequence, text, link_flags, base)
+
+    def text_records(self, uint64_t t, uint64_t sequence, bytes text, uint64_t base):
+        """The step's records from the JSON text of its template's values, in order
+        (``orjson.dumps`` of McapRecorder.write_step's values; an Encoder of ``text_encoder``):
+        (records, offsets, the template text's length)."""
+        if not self.texts_only:
+            raise ValueError("Encoder: made for a layout (records)")
+        self._split(text)
+        return self._fill(t, sequence, text, b"", base)
+
+    cdef int _split(self, bytes text) except -1:
+        """The values' texts: "[x,y,...]" split at the commas, nf of them, into pos and length."""
         cdef const char *tx = PyBytes_AS_STRING(text)
         cdef Py_ssize_t tn = PyBytes_GET_SIZE(text), at = 1, k = 0, start = 1
         cdef Py_ssize_t *pos = self.pos
         cdef Py_ssize_t *length = self.length
-        if self.nf:                              # the floats' texts: "[x,y,...]" split at the commas
+        if tn < 2 or tx[0] != b'[' or tx[tn - 1] != b']':
+            raise ValueError("Encoder: the values' text is not a JSON array")
+        if self.nf:
             while at < tn - 1:
                 if tx[at] == b',':
                     if k >= self.nf - 1:
-                        raise ValueError("Encoder: orjson gave more values than floats")
+                        raise ValueError("Encoder: more values than the template holds")
                     pos[k], length[k] = start, at - start
                     k += 1
                     start = at + 1
                 at += 1
             if k != self.nf - 1:
-                raise ValueError("Encoder: orjson gave fewer values than floats")
+                raise ValueError("Encoder: fewer values than the template holds")
             pos[k], length[k] = start, tn - 1 - start
+        return 0
+
+    cdef object _fill(self, uint64_t t, uint64_t sequence, bytes text, bytes link_flags, uint64_t base):
+        """Every message's record: its head, and its template pieces with the values' texts
+        (_split's), the links' flags and the /tf stamps between them."""
+        cdef Py_ssize_t L = self.n_links
+        cdef const char *tx = PyBytes_AS_STRING(text)
+        cdef Py_ssize_t *pos = self.pos
+        cdef Py_ssize_t *length = self.length
         cdef char stamp[48]
         cdef uint64_t sec = t // 1000000000, nsec = t % 1000000000
         cdef int sec_n = _decimal(stamp, sec)
@@ -291,3 +329,11 @@ cdef class Encoder:
             _le(out + head + 23, t, 8)
         data_len = used - HEADER * self.n_msgs + self.n_msgs - 1
         return PyBytes_FromStringAndSize(out, used), offsets, data_len
+
+
+def text_encoder(messages, channels):
+    """An Encoder of a template's records from the JSON text of its values (text_records):
+    McapRecorder.write_step's path, where there is no layout to gather from."""
+    n = sum(len(m) - 1 for m in messages)
+    return Encoder(0, [], [], [], [], 0, [], (0, 0, 0, 0), list(range(n)), messages, channels, None, 0.0,
+                   texts=n)

@@ -77,7 +77,8 @@ class McapRecorder:
     :param zstd_level: the chunks' zstd compression level (1: as small as 3 on these messages,
         in half the time; benchmarks/bench_mcap.py).
     :param stepc: the path of the compiled step encoder (stepc.pyx, built by swarm-fmu's build:
-        swarm_fmu_fmus.compiled_log), with which write_raw makes a step's records in C; None,
+        swarm_fmu_fmus.compiled_log), with which write_raw and write_step make a step's records
+        in C; None,
         or where it cannot be loaded (one line on stderr then): in Python. The same bytes.
     """
 
@@ -151,6 +152,9 @@ class McapRecorder:
         self._mark()
         self._chunk = chunk.OpenChunk(w, self._cids, self._zstd_level)
         self._append, self._finish_chunk = self._chunk.append, self._chunk.finish
+        #: write_step's records made in C from its values' text (None: in Python)
+        self._texts = (self._stepc.text_encoder(pieces(self._template), self._cids)
+                       if self._stepc is not None and self._chunk.fast else None)
 
     def _register(self):
         cids, self._template = register(self._writer, self._satellites, self._links, self._pair_names,
@@ -216,7 +220,16 @@ class McapRecorder:
         values = self._values(t, states, reference, pairs, links, extras)
         # every value as JSON text at once (orjson: the shortest text that reads back as the same
         # float, nan and inf as null), one per %s of the step's template
-        self._add(t, self._template % tuple(_dumps(values)[1:-1].split(b",")))
+        text = _dumps(values)
+        if self._texts is None:
+            self._add(t, self._template % tuple(text[1:-1].split(b",")))
+            return
+        if self._error is not None:                 # the records made in C (stepc.text_encoder)
+            raise self._error
+        ch = self._chunk
+        records, offsets, size = self._texts.text_records(t, self._steps & 0xFFFFFFFF, text, ch.begin())
+        ch.add(t, records, offsets)
+        self._added(t, size)
 
     def measures_pairs(self, pairs):
         """From now on write_step may pass ``pairs=None`` and write_raw measures them: theta_ij

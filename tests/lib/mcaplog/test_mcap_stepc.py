@@ -1,5 +1,6 @@
 """The log's compiled step encoder (mcaplog/stepc.pyx) against the Python it replaces
-(gathered.py, template.py, chunk.py): the same file byte for byte, for a large swarm too (whose
+(gathered.py, template.py, chunk.py): the same file byte for byte, from write_raw and from
+write_step, for a large swarm too (whose
 Python path is numpy), names that need escaping, special floats, flags other than 0 and 1 and
 chunks ended at many steps, any layout of up to 7 satellites with any floats (hypothesis), and
 a disk that fills mid-run (the same .failed.mcap); a build that cannot be loaded falls back to Python with one line;
@@ -7,21 +8,30 @@ a layout the Encoder cannot take is refused."""
 import numpy as np
 import pytest
 
-from swarm_fmu.mcaplog import McapRecorder, gathered, read_mcap
+from swarm_fmu.mcaplog import LinkColumns, McapRecorder, gathered, read_mcap
 from swarm_fmu.mcaplog.template import pieces
 
 
-def _write(path, sats, links, steps, stepc, pairs=None, idx=None, comps=(), chunk_size=1 << 16):
-    """Write ``steps`` (values, link floats, link flags) by write_raw; the recorder, closed."""
-    n = len(sats)
+def _write(path, sats, links, steps, stepc, pairs=None, idx=None, comps=(), chunk_size=1 << 16, form="raw"):
+    """Write ``steps`` (values, link floats, link flags) by write_raw, or (``form`` "step") the same
+    steps as lists by write_step; the recorder closed. True if it had the compiled encoder."""
+    n, L = len(sats), len(links)
     size = 22 * n + 6 + sum(k for _, f in comps for _, k in f)
     rec = McapRecorder(path, sats, links, pairs=pairs, components=comps, chunk_size=chunk_size, stepc=stepc)
     rec.measures_pairs(idx)
     rec.gather(size, [range(22 * i, 22 * (i + 1)) for i in range(n)], range(22 * n, 22 * n + 6),
                range(22 * n + 6, size))
-    used = rec._encoder is not None
-    for k, step in enumerate(steps):
-        rec.write_raw(k * 10_000_000 + 7, *step)
+    used = (rec._encoder if form == "raw" else rec._texts) is not None
+    for k, (values, link_floats, link_flags) in enumerate(steps):
+        t = k * 10_000_000 + 7
+        if form == "raw":
+            rec.write_raw(t, values, link_floats, link_flags)
+            continue
+        v = np.frombuffer(values).tolist()
+        lf, fl = np.frombuffer(link_floats).tolist(), [bool(b) for b in link_flags]
+        cols = LinkColumns(lf[:L], lf[L:], fl[:L], fl[L:2 * L], fl[2 * L:3 * L], fl[3 * L:])
+        rec.write_step(t, [v[22 * i:22 * (i + 1)] for i in range(n)], (v[22 * n:22 * n + 3], v[22 * n + 3:22 * n + 6]),
+                       None, cols, v[22 * n + 6:])
     rec.close()
     return used
 
@@ -52,6 +62,8 @@ def test_compiled_records_are_the_python_ones_byte_for_byte(tmp_path, stepc, n, 
     assert _write(tmp_path / "c.mcap", sats, lk, steps, stepc, comps=comps, chunk_size=30_000)
     data = (tmp_path / "c.mcap").read_bytes()
     assert data == (tmp_path / "py.mcap").read_bytes()
+    assert _write(tmp_path / "c-step.mcap", sats, lk, steps, stepc, comps=comps, chunk_size=30_000, form="step")
+    assert (tmp_path / "c-step.mcap").read_bytes() == data
     log = read_mcap(tmp_path / "c.mcap")
     assert len(log[f"/sat/sat{n - 1}/state"]) == 60 and len(log["/tf"]) == 60 * (n + 1)
     if n == 130:                                  # many chunks, and numpy on the Python side
@@ -155,8 +167,9 @@ def test_any_layout_and_any_floats_give_the_python_bytes(tmp_path_factory, stepc
     folder = tmp_path_factory.mktemp("any")
     with np.errstate(all="ignore"):
         _write(folder / "py.mcap", sats, links, steps, None, names, idx, comps, chunk_size)
-        assert _write(folder / "c.mcap", sats, links, steps, stepc, names, idx, comps, chunk_size)
-    assert (folder / "c.mcap").read_bytes() == (folder / "py.mcap").read_bytes()
+        for form in ("raw", "step"):               # write_raw's and write_step's records in C
+            assert _write(folder / f"c-{form}.mcap", sats, links, steps, stepc, names, idx, comps, chunk_size, form)
+            assert (folder / f"c-{form}.mcap").read_bytes() == (folder / "py.mcap").read_bytes(), form
 
 
 def test_a_disk_that_fills_mid_run_leaves_the_same_failed_log_with_either_encoder(tmp_path, stepc, monkeypatch):
