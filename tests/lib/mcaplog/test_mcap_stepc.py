@@ -129,6 +129,15 @@ def test_a_layout_the_encoder_cannot_take_is_refused(stepc):
     enc = mod.Encoder(**good)
     with pytest.raises(ValueError, match="not the 28 doubles"):
         enc.records(0, 0, bytes(8 * 27), b"", b"", 0)
+    with pytest.raises(ValueError, match="made for a layout"):
+        enc.text_records(0, 0, b"[1]", 0)
+    texts = mod.text_encoder([[b"{", b",", b"}"]], [1])          # two values
+    assert texts.text_records(5, 0, b"[1.5,true]", 0)[0][31:] == b"{1.5,true}"
+    for bad, why in [(b"[1.5]", "fewer values"), (b"[1,2,3]", "more values"), (b"1,2", "not a JSON array")]:
+        with pytest.raises(ValueError, match=why):
+            texts.text_records(5, 0, bad, 0)
+    with pytest.raises(ValueError, match="made for texts"):
+        texts.records(0, 0, b"", b"", b"", 0)
 
 
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
