@@ -78,8 +78,8 @@ class McapRecorder:
         in half the time; benchmarks/bench_mcap.py).
     :param stepc: the path of the compiled step encoder (stepc.pyx, built by swarm-fmu's build:
         swarm_fmu_fmus.compiled_log), with which write_raw and write_step make a step's records
-        in C; None,
-        or where it cannot be loaded (one line on stderr then): in Python. The same bytes.
+        in C; None, or where it cannot be loaded (one line on stderr then): in Python. The same
+        bytes.
     """
 
     def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
@@ -153,8 +153,12 @@ class McapRecorder:
         self._chunk = chunk.OpenChunk(w, self._cids, self._zstd_level)
         self._append, self._finish_chunk = self._chunk.append, self._chunk.finish
         #: write_step's records made in C from its values' text (None: in Python)
-        self._texts = (self._stepc.text_encoder(pieces(self._template), self._cids)
-                       if self._stepc is not None and self._chunk.fast else None)
+        self._texts = None
+        if self._stepc is not None and self._chunk.fast:
+            try:
+                self._texts = self._stepc.text_encoder(pieces(self._template), self._cids)
+            except ValueError:     # a template it cannot take: in Python (tests/runner/test_log_encoder.py
+                pass               # checks that swarm-run's recorders have it)
 
     def _register(self):
         cids, self._template = register(self._writer, self._satellites, self._links, self._pair_names,
