@@ -21,6 +21,7 @@ from swarm_fmu.mcaplog.recovery import McapWriteError
 from swarm_fmu.network.make import make_network
 from swarm_fmu.wiring.check import FmuInterfaceError
 
+from .first_build import build_first
 from .fmu_error import FmuError
 from .master import Progress, run
 from .signals import Interrupted
@@ -68,32 +69,6 @@ def check_fmus(scenario, fmu_paths: dict):
     return wiring, list(dict.fromkeys(problems))
 
 
-def build_first(engine: str, fmu_dir=None) -> tuple[float, str]:
-    """Build what ``engine`` needs and is not built yet (the FMUs, with the compiled core, for
-    "fmu"; the compiled core for "direct"; the log's compiled encoder for both): the seconds
-    that took and what was built ("" and 0.0 if all was built)."""
-    from concurrent.futures import ThreadPoolExecutor
-    from swarm_fmu_fmus import compiled_core, compiled_log
-    from swarm_fmu_fmus.build import ensure_built, is_current
-    t0, built = time.perf_counter(), []
-    # the log's encoder compiles in a subprocess of its own while the FMUs (or the core) build in
-    # theirs: the two compilers share the cores; the thread has ended when this returns
-    with ThreadPoolExecutor(1) as pool:
-        log = None if compiled_log.is_built() else pool.submit(compiled_log.build)
-        if engine == "fmu":
-            if not is_current(fmu_dir):
-                ensure_built(fmu_dir)
-                built += ["the FMUs", "the compiled core"]
-        elif not compiled_core.is_built():
-            compiled_core.build()
-            built.append("the compiled core")
-        if log is not None:
-            log.result()
-            built.append("the log's encoder")
-    what = " and ".join(filter(None, (", ".join(built[:-1]), built[-1]))) if built else ""
-    return (time.perf_counter() - t0 if built else 0.0), what
-
-
 def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant:
     """The scenario's plant: ``engine`` "fmu" (the built FMUs through fmpy) or "direct";
     ``processes`` > 1: the FMU engine's instances over that many worker processes
@@ -139,7 +114,7 @@ class Outcome:
     interrupt: BaseException | None = None   #: the Interrupted / KeyboardInterrupt that stopped it
     write_error: BaseException | None = None  #: the McapWriteError if the log could not be written
     build_s: float = 0.0        #: the time spent first building what the run needs (0: all was built)
-    built: str = ""             #: what was built then (assemble.build_first)
+    built: str = ""             #: what was built then (first_build.build_first)
 
     @property
     def t_reached(self) -> float:
