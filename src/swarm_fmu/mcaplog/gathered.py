@@ -31,6 +31,7 @@ from orjson import OPT_SERIALIZE_NUMPY, dumps
 
 from ..analysis import pair_angles_deg, pair_angles_deg_of
 from .links import STATE_FLOATS
+from .template import pieces
 from .tf import mrp_to_quat_xyzw, mrp_to_quat_xyzw_rows
 
 _NS = 1_000_000_000
@@ -67,6 +68,18 @@ def load_stepc(path):
                   f" in Python (slower, the same bytes)", file=sys.stderr)
             _STEPC[path] = None
     return _STEPC[path]
+
+
+def text_encoder(stepc, template: bytes, channels):
+    """write_step's stepc encoder for ``template`` and its messages' ``channels`` (``stepc``: the
+    loaded module, or None: none), or None: none loaded, or a template it cannot take, which
+    stays in Python (tests/runner/test_log_encoder.py checks that swarm-run's recorders have it)."""
+    if stepc is None:
+        return None
+    try:
+        return stepc.text_encoder(pieces(template), channels)
+    except ValueError:
+        return None
 
 
 class StepGather:

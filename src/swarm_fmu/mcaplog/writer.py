@@ -23,43 +23,17 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
 
 from .. import __version__
 from . import chunk, recovery
-from .links import STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata  # noqa: F401 (LinkColumns: the API)
+from .links import STATE_FLOATS, LinkColumns, check_attachments as _check_attachments, check_metadata as _check_metadata, check_names  # noqa: F401 (LinkColumns: the API)
 from .recovery import McapWriteError, clean_stale_parts, part_pattern, probe_path  # noqa: F401 (the API)
 from ..analysis import pair_angles_deg
-from .gathered import StepGather, load_stepc
+from .gathered import StepGather, load_stepc, text_encoder
 from .template import pieces, register
 from .tf import layout
 from .values import step_values
 
 STATUSES = ("ok", "failed", "interrupted")
-
-
 METADATA_NAME = "swarm_fmu"
 STATUS_METADATA_NAME = "swarm_fmu_status"
-
-
-
-def _check_names(satellites, links):
-    sats = tuple(satellites)
-    problems = []
-    if not sats:
-        problems.append("satellites: at least one satellite is needed")
-    for name in sats:
-        if not isinstance(name, str) or not name or "/" in name:
-            problems.append(f"satellite name {name!r}: must be a non-empty string without '/'")
-        elif name in ("world", "reference"):
-            problems.append(f"satellite name {name!r}: reserved for a /tf frame")
-    if len(set(sats)) != len(sats):
-        problems.append(f"satellite names must be unique: {list(sats)}")
-    lks = tuple((a, b) for a, b in links)
-    for a, b in lks:
-        if a not in sats or b not in sats or a == b:
-            problems.append(f"link {a!r} -> {b!r}: both ends must be distinct known satellites")
-    if len(set(lks)) != len(lks):
-        problems.append("links must be unique")
-    if problems:
-        raise ValueError("McapRecorder: " + "; ".join(problems))
-    return sats, lks
 
 
 class McapRecorder:
@@ -85,7 +59,7 @@ class McapRecorder:
     def __init__(self, path, satellites, links=(), metadata=None, attachments=(),
                  tf_spacing_m: float = 3.0, *, chunk_size: int = 1 << 20, components=(), pairs=None,
                  zstd_level: int = 1, stepc=None):
-        sats, lks = _check_names(satellites, links)
+        sats, lks = check_names(satellites, links)
         #: extra components' outputs: ((topic, ((field, size), ...)), ...), written by write_step(extras=)
         self._components = tuple((str(t), tuple((str(b), int(n)) for b, n in fields)) for t, fields in components)
         self._n_extra = sum(n for _, fields in self._components for _, n in fields)
@@ -153,12 +127,7 @@ class McapRecorder:
         self._chunk = chunk.OpenChunk(w, self._cids, self._zstd_level)
         self._append, self._finish_chunk = self._chunk.append, self._chunk.finish
         #: write_step's records made in C from its values' text (None: in Python)
-        self._texts = None
-        if self._stepc is not None and self._chunk.fast:
-            try:
-                self._texts = self._stepc.text_encoder(pieces(self._template), self._cids)
-            except ValueError:     # a template it cannot take: in Python (tests/runner/test_log_encoder.py
-                pass               # checks that swarm-run's recorders have it)
+        self._texts = text_encoder(self._stepc, self._template, self._cids) if self._chunk.fast else None
 
     def _register(self):
         cids, self._template = register(self._writer, self._satellites, self._links, self._pair_names,
@@ -227,13 +196,8 @@ class McapRecorder:
         text = _dumps(values)
         if self._texts is None:
             self._add(t, self._template % tuple(text[1:-1].split(b",")))
-            return
-        if self._error is not None:                 # the records made in C (stepc.text_encoder)
-            raise self._error
-        ch = self._chunk
-        records, offsets, size = self._texts.text_records(t, self._steps & 0xFFFFFFFF, text, ch.begin())
-        ch.add(t, records, offsets)
-        self._added(t, size)
+        else:                                        # the records made in C (stepc.text_encoder)
+            self._add_records(t, lambda seq, base: self._texts.text_records(t, seq, text, base))
 
     def measures_pairs(self, pairs):
         """From now on write_step may pass ``pairs=None`` and write_raw measures them: theta_ij
@@ -271,13 +235,7 @@ class McapRecorder:
             self._add(t, self._template % self._gathered.texts(t, values, link_floats, link_flags))
             return
         self._gathered.check(values, link_floats, link_flags)
-        if self._error is not None:
-            raise self._error
-        ch = self._chunk
-        records, offsets, size = self._encoder.records(t, self._steps & 0xFFFFFFFF, values, link_floats,
-                                                       link_flags, ch.begin())
-        ch.add(t, records, offsets)
-        self._added(t, size)
+        self._add_records(t, lambda seq, base: self._encoder.records(t, seq, values, link_floats, link_flags, base))
 
     def _check_time(self, t_ns) -> int:
         if self._closed:
@@ -294,6 +252,16 @@ class McapRecorder:
             raise self._error
         self._append(t, data.split(b"\n"), self._steps & 0xFFFFFFFF)
         self._added(t, len(data))
+
+    def _add_records(self, t, records):
+        """_add for a step whose records a stepc.Encoder makes: ``records(sequence, base)`` ->
+        (records, offsets, the template text's length)."""
+        if self._error is not None:
+            raise self._error
+        ch = self._chunk
+        data, offsets, size = records(self._steps & 0xFFFFFFFF, ch.begin())
+        ch.add(t, data, offsets)
+        self._added(t, size)
 
     def _added(self, t, size: int):
         """A step of ``size`` bytes of template text is in the open chunk: counted, and the chunk
