@@ -73,12 +73,17 @@ def pure_requested() -> bool:
 def key() -> str:
     """What the compiled core depends on: its sources, this file, Cython, the interpreter's ABI.
     'pure' if it is not to be compiled ($SWARM_FMU_PURE_CORE) or Cython is missing."""
-    cy = _cython_version()
-    if pure_requested() or cy is None:
+    if pure_requested() or _cython_version() is None:
         return "pure"
-    h = hashlib.sha256(f"{cy} {sys.implementation.cache_tag} {sysconfig.get_config_var('EXT_SUFFIX')} "
-                       f"{sys.version}".encode())
-    for f in core_sources() + [Path(__file__)]:
+    return source_key(core_sources() + [Path(__file__)])
+
+
+def source_key(files, extra: str = "") -> str:
+    """A compiled build's key in the cache: Cython's version, the interpreter's ABI and version,
+    ``extra``, and the ``files`` (their names and bytes)."""
+    h = hashlib.sha256(f"{_cython_version()} {sys.implementation.cache_tag} {sysconfig.get_config_var('EXT_SUFFIX')} "
+                       f"{sys.version}{extra}".encode())
+    for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]

@@ -8,7 +8,6 @@ The recorder loads it from that path (McapRecorder(stepc=...)); without it the l
 by gathered.py and chunk.py in Python: the same bytes, slower. $SWARM_FMU_PURE_CORE=1 turns it
 off with the compiled core.
 """
-import hashlib
 import sys
 import sysconfig
 from pathlib import Path
@@ -27,14 +26,9 @@ def source() -> Path:
 def key() -> str:
     """What the compiled encoder depends on; 'pure' if it is not to be compiled (or its source is
     not installed)."""
-    cy = compiled_core._cython_version()
-    if compiled_core.pure_requested() or cy is None or not source().is_file():
+    if compiled_core.pure_requested() or compiled_core._cython_version() is None or not source().is_file():
         return "pure"
-    h = hashlib.sha256(f"{cy} {sys.implementation.cache_tag} {sysconfig.get_config_var('EXT_SUFFIX')} "
-                       f"{sys.version} {compiled_core.cflags()}".encode())
-    for f in (source(), Path(__file__)):
-        h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return compiled_core.source_key([source(), Path(__file__)], f" {compiled_core.cflags()}")
 
 
 def _notice(why: str):
