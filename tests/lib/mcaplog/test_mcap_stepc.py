@@ -7,6 +7,7 @@ a disk that fills mid-run (the same .failed.mcap); a build that cannot be loaded
 a layout the Encoder cannot take is refused."""
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from swarm_fmu.mcaplog import LinkColumns, McapRecorder, gathered, read_mcap
 from swarm_fmu.mcaplog.template import pieces
@@ -139,8 +140,6 @@ def test_a_layout_the_encoder_cannot_take_is_refused(stepc):
     with pytest.raises(ValueError, match="made for texts"):
         texts.records(0, 0, b"", b"", b"", 0)
 
-
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 
 @st.composite
