@@ -29,6 +29,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 PAPER = ROOT / "scenarios" / "paper.yaml"
+#: the logging share's pairs (at least): the paper's master loop now takes ~0.3 s, and one pair
+#: alone here ranges over +-50 % (the machine's drift), so its median needs many
+LOGGING_REPEATS = 15
 sys.path.insert(0, str(HERE))
 
 from _timing import wall  # noqa: E402
@@ -126,9 +129,11 @@ def logging_share(repeats, tmp, t_end=100.0):
             c1 = time.process_time()
             if log:
                 rec.close("ok")
-            got[log].append((time.perf_counter() - t0, time.process_time() - c0,
-                             spent[0] + time.process_time() - c1, children_cpu() - k0))
+            wall, cpu, closing = time.perf_counter() - t0, time.process_time() - c0, time.process_time() - c1
             plant.close()
+            if log and hasattr(rec, "reap"):   # as execute(): the log's process exits while the plant
+                rec.reap()                     # closes; reaped, its CPU time is counted
+            got[log].append((wall, cpu, spent[0] + closing, children_cpu() - k0))
     med = {log: [statistics.median(r[j] for r in rows) for j in range(4)] for log, rows in got.items()}
     (w1, c1, sink, child), (w0, c0, _, _) = med[True], med[False]
     pairs = [(a[0] - b[0]) / a[0] for a, b in zip(got[True], got[False])]   # each interleaved pair's share
@@ -196,7 +201,7 @@ def main(argv=None):
         wp = whole_process(R, tmp)
         fl = bench_fmi_floor.measure(R)
         rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
-        lg = logging_share(max(R, 5), tmp, 20.0 if args.quick else 100.0)
+        lg = logging_share(max(R, LOGGING_REPEATS), tmp, 20.0 if args.quick else 100.0)
         mem = memory_flat(tmp)
         pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
     load1 = os.getloadavg()
@@ -240,7 +245,7 @@ def main(argv=None):
     else:
         print("| Basilisk rows | SKIP: bsk not installed (`pip install --no-deps bsk==2.12.1 colorama==0.4.6`, as `make test` and `make bench` do) | | |")
     text, ok = logging_row(lg)
-    row(f"MCAP logging share of the run (paper, FMU engine, master loop, medians of {max(R, 5)}; {lg['kind']})",
+    row(f"MCAP logging share of the run (paper, FMU engine, master loop, medians of {max(R, LOGGING_REPEATS)}; {lg['kind']})",
         text, "<= 5 %", ok)
     print()
     print(f"pythonfmu floor (empty FMU, 6 reals): get {fl['floor']['get']:.2f}, set {fl['floor']['set']:.2f}, "

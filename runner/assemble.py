@@ -217,8 +217,9 @@ def start_log(out, processes: int = 1) -> object | None:
     if out is None or not background_log(processes=processes):
         return None
     from swarm_fmu.mcaplog.background import BackgroundRecorder
+    from swarm_fmu_fmus import compiled_log
     try:
-        return BackgroundRecorder.start()
+        return BackgroundRecorder.start(compiled_log.path())
     except OSError:
         return None
 
@@ -291,6 +292,8 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
                     status, werr, final = "failed", e, e.kept
         finally:
             plant.close()              # an instance that went fatal is left alone (fmi.Instance)
+            if hasattr(rec, "reap"):   # the log's process exits while the plant closes
+                rec.reap()
     if werr is not None:
         message = write_error_message(werr, message if message != str(werr) else "")
     return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr, build_s, built)

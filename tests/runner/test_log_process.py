@@ -70,6 +70,58 @@ def test_started_and_discarded_creates_nothing(tmp_path):
         rec.open(tmp_path / "x.mcap", ("a",), ())
 
 
+
+def _state(pid):
+    """'Z' (exited, not yet waited for), another state letter, or None: gone (reaped)."""
+    try:
+        stat = open(f"/proc/{pid}/stat").read()
+    except OSError:
+        return None
+    return stat[stat.rindex(")") + 2]
+
+
+def test_close_answers_when_the_file_is_final_and_the_exit_is_reaped_later(tmp_path):
+    """close() does not wait for the child's exit (its ~5 ms of unmapping overlap the caller's
+    next work); reap() waits for it, and the next start() reaps one that has exited meanwhile."""
+    import time
+    from swarm_fmu.mcaplog import background, read_metadata
+    rec = BackgroundRecorder(tmp_path / "x.mcap", ("a",), ())
+    pid = rec._pid
+    assert rec.close("ok") == tmp_path / "x.mcap"
+    assert read_metadata(tmp_path / "x.mcap")["swarm_fmu_status"]["status"] == "ok"   # final already
+    assert pid in background._EXITING
+    rec.reap()
+    assert _state(pid) is None and pid not in background._EXITING
+    rec.reap()                                                     # twice: nothing to wait for
+    other = BackgroundRecorder(tmp_path / "y.mcap", ("a",), ())
+    first = other._pid
+    other.close("ok")
+    deadline = time.monotonic() + 30
+    while _state(first) != "Z" and time.monotonic() < deadline:   # exited, a zombie until reaped
+        time.sleep(0.01)
+    assert _state(first) == "Z"
+    BackgroundRecorder.start().discard()                           # reaps it, and its own at once
+    assert _state(first) is None and not background._EXITING
+
+
+def test_execute_leaves_no_log_process_behind(tmp_path, paper, monkeypatch):
+    """A run whose log has its own process returns with that process reaped (not a zombie)."""
+    from swarm_fmu.mcaplog import background
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner.assemble import execute
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: True)
+    forked = []
+    start = BackgroundRecorder.start.__func__
+
+    def spy(cls, stepc=None):
+        rec = start(cls, stepc)
+        forked.append(rec._pid)
+        return rec
+    monkeypatch.setattr(BackgroundRecorder, "start", classmethod(spy))
+    res = execute(load_scenario(paper, ["simulation.t_end=0.2"]), tmp_path / "r.mcap", "direct")
+    assert res.status == "ok" and len(forked) == 1
+    assert _state(forked[0]) is None and not background._EXITING
+
 PROBE = r"""
 import sys, threading
 from pathlib import Path

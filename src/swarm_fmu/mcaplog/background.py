@@ -108,16 +108,19 @@ class BackgroundRecorder:
     later write_step or of close, and the log ends ``failed``, saying so."""
 
     def __init__(self, path, satellites, links=(), **kwargs):
-        self._start()
+        self._start(kwargs.get("stepc"))
         self.open(path, satellites, links, **kwargs)
 
     @classmethod
-    def start(cls) -> "BackgroundRecorder":
+    def start(cls, stepc=None) -> "BackgroundRecorder":
+        """The process, forked now; ``stepc``: the compiled encoder open() will name, loaded
+        there while it waits (its first load, ~1 ms, is then not in open()'s answer)."""
         self = cls.__new__(cls)
-        self._start()
+        self._start(stepc)
         return self
 
-    def _start(self):
+    def _start(self, stepc=None):
+        _reap()                        # earlier log processes that have exited since
         r, w = os.pipe()
         rr, rw = os.pipe()
         try:
@@ -132,7 +135,7 @@ class BackgroundRecorder:
                 os.close(fd)
             raise
         if pid == 0:                   # the child: never returns
-            _child(r, rw, keep={r, rw})
+            _child(r, rw, keep={r, rw}, stepc=None if stepc is None else str(stepc))
         os.close(r)
         os.close(rw)
         self._pid, self._w, self._r = pid, w, os.fdopen(rr, "rb")
@@ -274,7 +277,7 @@ class BackgroundRecorder:
             got = {}
         while "notice" in got:         # an error notice the loop had not read yet
             got = self._answer()
-        self._end()
+        self._end(wait=False)          # the file is final (or the child gone): reap() waits for it
         if "closed" in got:
             self._final = Path(got["closed"])
             return self._final
@@ -338,14 +341,39 @@ class BackgroundRecorder:
         e.kept = self._part if self._part.exists() else None
         return e
 
-    def _end(self):
+    def reap(self):
+        """Wait until the log's process has exited. close() answers once the file is final and
+        leaves the child's exit to this (or to the next start()): a forked child takes ~5 ms
+        here to unmap its copy of the simulating process, which can overlap what the caller
+        does next (execute: closing the plant)."""
+        _reap(self._pid, block=True)
+
+    def _end(self, wait=True):
         for f in (lambda: os.close(self._w), self._r.close):
             try:
                 f()
             except OSError:
                 pass
+        _EXITING.add(self._pid)
+        if wait:
+            self.reap()
+
+
+#: log processes told to end and not yet waited for (BackgroundRecorder.reap; start() reaps
+#: those that have exited, so none stays a zombie for long)
+_EXITING: set = set()
+
+
+def _reap(pid=None, block=False):
+    """waitpid for ``pid`` (or every process in _EXITING, without blocking); a pid that is
+    not our child (reaped already, or this is a forked copy) is forgotten."""
+    for p in ([pid] if pid is not None else list(_EXITING)):
+        if p not in _EXITING:
+            continue
         try:
-            os.waitpid(self._pid, 0)
+            done, _ = os.waitpid(p, 0 if block else os.WNOHANG)
         except ChildProcessError:
-            pass
+            done = p
+        if done:
+            _EXITING.discard(p)
 

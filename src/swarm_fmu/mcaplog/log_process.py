@@ -43,10 +43,10 @@ def _uncolumn(c):
     return array("d", data).tolist() if code == "d" else list(map(bool, data))
 
 
-def child(r: int, rw: int, keep):
-    """The log's process: import the writer, make the recorder when told to (``open``), write
-    every step it is sent, close when told or when the pipe ends. Leaves by os._exit: no atexit
-    handler, no inherited buffer flushed."""
+def child(r: int, rw: int, keep, stepc=None):
+    """The log's process: import the writer (and load the compiled encoder ``stepc``), make the
+    recorder when told to (``open``), write every step it is sent, close when told or when the
+    pipe ends. Leaves by os._exit: no atexit handler, no inherited buffer flushed."""
     try:
         for s in _SIGNALS:             # the simulating process says when the log ends
             signal.signal(s, signal.SIG_IGN)
@@ -57,6 +57,9 @@ def child(r: int, rw: int, keep):
                 except OSError:
                     pass
         from .writer import McapRecorder  # here, not in the simulating process
+        if stepc is not None:
+            from .gathered import load_stepc
+            load_stepc(stepc)          # loaded once per process: open()'s recorder finds it here
         out = os.fdopen(rw, "w", buffering=1)
         inp = os.fdopen(r, "rb", buffering=1 << 16)
 
