@@ -68,10 +68,16 @@ class Session:
 #: A LocalCluster's workers run one simulation at a time on a machine we own: the statistical
 #: profiler (a stack sample of every thread every 10 ms, under the GIL) and the 0.5 s system
 #: monitor only take CPU from the run; measured, ~7 % of the workers' CPU on 8 runs of 50 s.
-#: The nannies hand this configuration to their worker processes. A cluster the user started
-#: keeps its own configuration.
+#: The nannies hand this configuration to their worker processes. And no MALLOC_TRIM_THRESHOLD_
+#: in the workers' environment (the nanny's default sets 65536): setting it at all turns off
+#: glibc's dynamic mmap threshold, so every allocation of 128 KiB or more (the network's tables,
+#: a block of the grid at a time) is mmapped, page-faulted and unmapped each time; measured here,
+#: a paper run in a worker took 0.57 s (median) with it and 0.36 s without, with ~20,000
+#: against ~2,500 page faults (docs/performance.md). A cluster the user started keeps its own
+#: configuration (docs/clusters.md says how to do the same there).
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
-                       "distributed.admin.system-monitor.interval": "5s"}
+                       "distributed.admin.system-monitor.interval": "5s",
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 def start(address=None, workers=2):

@@ -1,5 +1,6 @@
 """A small sweep on 2 local Dask workers gives the same summary.csv and logs as the same runs made
 serially, with the scenario and the FMUs shipped to the workers and every log sent back."""
+import os
 import subprocess
 import sys
 
@@ -72,21 +73,25 @@ def test_an_existing_scheduler(sweep_file, fmu_dir, tmp_path, swarm_run, table):
 
 def test_local_workers_run_without_the_profiler(tmp_path):
     """The LocalCluster's worker processes get LOCAL_WORKER_CONFIG (no stack sampling every
-    10 ms, a 5 s system monitor): asked of the workers themselves."""
+    10 ms, a 5 s system monitor) and no MALLOC_TRIM_THRESHOLD_ from their nannies (it turns
+    glibc's dynamic mmap threshold off: ~8 times the page faults of a run): asked of the
+    workers themselves, and of this process, which a nanny's environment would poison too."""
     script = tmp_path / "ask.py"
     script.write_text(
-        "import dask\n"
+        "import dask, os\n"
         "from swarm_fmu_runner.sweep.dask import start, stop\n"
         "if __name__ == '__main__':\n"
         "    client, cluster, _ = start(None, 1)\n"
         "    try:\n"
         "        print(list(client.run(lambda: (dask.config.get('distributed.worker.profile.enabled'),\n"
-        "              dask.config.get('distributed.admin.system-monitor.interval'))).values()))\n"
+        "              dask.config.get('distributed.admin.system-monitor.interval'),\n"
+        "              os.environ.get('MALLOC_TRIM_THRESHOLD_'))).values()), os.environ.get('MALLOC_TRIM_THRESHOLD_'))\n"
         "    finally:\n"
         "        stop(client, cluster)\n")
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, env=env)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[(False, '5s')]"
+    assert out.stdout.strip() == "[(False, '5s', None)] None"
 
 
 def test_a_dashboard_port_held_elsewhere_prints_nothing(tmp_path):
