@@ -5,9 +5,8 @@ scenario shipped to each worker and every log sent back: bench_sweep_shipping.py
 LocalCluster start-up (cluster + client, in this process) is measured on its own and reported
 separately, with the ratio that excludes it. Also measured: the same runs split over plain
 serial processes started together (no Dask at all), the ceiling that the machine's cores give
-independent processes; and the serial sweep with every log written in process, as the Dask
-workers write theirs (a serial sweep's logs go to a process of their own on the free core):
-the speed-up is printed against both baselines. Target: >= 1.7x.
+independent processes. A sweep's runs write their logs in process, serially and in a Dask
+worker alike (sweep.worker.run_one), so both sides do the same work per run. Target: >= 1.7x.
 
 Run: .venv/bin/python benchmarks/bench_sweep.py [--repeats 3] [--runs 16] [--t-end 100] [--workers 2]
 """
@@ -22,16 +21,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MC = ROOT / "scenarios" / "montecarlo.yaml"
-#: a serial sweep writes each run's log in a process of its own on the free second core; a Dask
-#: worker, whose cores all simulate, writes its logs in process: the like-for-like baseline
-IN_PROCESS = {"SWARM_FMU_LOG_PROCESS": "0"}
-
-
-def swarm_run(workers, runs, t_end, out, env=None):
+def swarm_run(workers, runs, t_end, out):
     cmd = [sys.executable, "-m", "swarm_fmu_runner.cli.swarm_run", str(MC), "-q", "--workers", str(workers), "-o", str(out),
            "--set", f"sweep.runs={runs}", "--set", f"simulation.t_end={t_end}"]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL, env=None if env is None else {**os.environ, **env})
+    subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -69,18 +63,17 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from swarm_fmu_fmus.build import ensure_built
     ensure_built()
-    serial, serial_in, par, startup, shutdown, halves = [], [], [], [], [], []
+    serial, par, startup, shutdown, halves = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         swarm_run(0, 1, 0.1, Path(tmp) / "warm")                 # warm caches (FMUs, .pyc)
         for k in range(args.repeats):
             serial.append(swarm_run(0, args.runs, args.t_end, Path(tmp) / f"s{k}"))
-            serial_in.append(swarm_run(0, args.runs, args.t_end, Path(tmp) / f"i{k}", IN_PROCESS))
             par.append(swarm_run(args.workers, args.runs, args.t_end, Path(tmp) / f"p{k}"))
             halves.append(two_serial_halves(args.workers, args.runs, args.t_end, Path(tmp) / f"h{k}"))
             up, down = cluster_startup(args.workers)
             startup.append(up)
             shutdown.append(down)
-    s, si, p, up, down, hv = (statistics.median(x) for x in (serial, serial_in, par, startup, shutdown, halves))
+    s, p, up, down, hv = (statistics.median(x) for x in (serial, par, startup, shutdown, halves))
     print(f"{args.runs} runs of montecarlo.yaml, t_end = {args.t_end:g} s, {os.cpu_count()} cores,"
           f" median of {args.repeats} (load average now {os.getloadavg()[0]:.2f})")
     print(f"  serial (--workers 0, baseline): {s:7.2f} s  ({s / args.runs:.2f} s per run)   samples "
@@ -91,13 +84,9 @@ def main(argv=None):
           f" = {s / hv:.2f}x, this machine's ceiling for {args.workers} processes   samples "
           + ", ".join(f"{x:.2f}" for x in halves))
     print(f"  LocalCluster start-up {up:.2f} s, shut-down {down:.2f} s (both inside the --workers time)")
-    print(f"  serial with every log in process (--workers 0, SWARM_FMU_LOG_PROCESS=0, as a Dask worker"
-          f" writes its logs): {si:7.2f} s   samples " + ", ".join(f"{x:.2f}" for x in serial_in))
-    for what, base in (("against the serial sweep (its logs in a process of their own, on the second core)", s),
-                       ("like for like (every log in process on both sides: what Dask costs)", si)):
-        ratio, ratio_ex = base / p, base / (p - up - down)
-        print(f"  speed-up {what}: {ratio:.2f}x end to end; {ratio_ex:.2f}x without cluster start-up/shut-down"
-              f" (target >= 1.7x): {'PASS' if ratio >= 1.7 else 'PASS without start-up' if ratio_ex >= 1.7 else 'FAIL'}")
+    ratio, ratio_ex = s / p, s / (p - up - down)
+    print(f"  speed-up: {ratio:.2f}x end to end; {ratio_ex:.2f}x without cluster start-up/shut-down; {ratio / (s / hv):.0%}"
+          f" of the plain processes' (target >= 1.7x): {'PASS' if ratio >= 1.7 else 'PASS without start-up' if ratio_ex >= 1.7 else 'FAIL'}")
     return 0
 
 

@@ -183,10 +183,11 @@ def from_log(path):
     return sc, meta.get("engine", "fmu"), extra
 
 
-def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None, started=None):
+def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None, started=None,
+                  own_process: bool = True):
     """The run's MCAP recorder: in a process of its own where a core is free for it
     (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
-    in this one; the same bytes either way."""
+    in this one; the same bytes either way. ``own_process`` False: in this one."""
     from .procs_policy import background_log
     from swarm_fmu_fmus import compiled_log
     encoder = compiled_log.path()
@@ -194,7 +195,7 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
                 links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                 metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
                 components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
-    if background_log(plant):
+    if own_process and background_log(plant):
         from swarm_fmu.mcaplog.background import BackgroundRecorder
         try:
             return (started or BackgroundRecorder.start()).open(Path(out), **args)
@@ -226,15 +227,16 @@ def start_log(out, processes: int = 1) -> object | None:
 
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
             extra_meta: dict | None = None, stop=None, progress: Progress | None = None,
-            processes: int = 1) -> Outcome:
+            processes: int = 1, log_process: bool = True) -> Outcome:
     """Set up, run and log one scenario; never raises for a run that fails or is interrupted
     (the Outcome says so). Raises SetupError if the plant or network cannot be made (nothing
     written then), FmuInterfaceError if the scenario's FMUs do not fit or cannot be split over
     ``processes``. ``plant``: a ready plant to use (the sweep's pooled one; else one is made,
     over ``processes`` processes, and its making is in the wall time as the run's other set-up);
-    it is closed at the end either way. ``stop``: a StopOnSignal, checked at every step boundary."""
+    it is closed at the end either way. ``stop``: a StopOnSignal, checked at every step boundary.
+    ``log_process`` False: the log is written in this process even where a core is free."""
     t0 = time.perf_counter()
-    started = start_log(out, processes) if plant is None else None
+    started = start_log(out, processes) if plant is None and log_process else None
     build_s, built = 0.0, ""
     try:
         network = make_network(scenario)
@@ -254,7 +256,7 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     rec = None
     try:
         if out is not None:
-            rec = open_recorder(scenario, out, engine, extra_meta, plant, started)
+            rec = open_recorder(scenario, out, engine, extra_meta, plant, started, own_process=log_process)
     except McapWriteError as e:        # the log cannot even be created: nothing was run
         plant.close()
         return Outcome("failed", write_error_message(e), summary, None,

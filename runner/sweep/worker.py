@@ -222,7 +222,9 @@ def run_one(task: dict, deliver=None, stop=None) -> dict:
             fmu_paths = _fmu_paths(task) if task["engine"] == "fmu" else {}
             if task["engine"] == "fmu" and task.get("pool", True) and not sc.uses_own_fmus:
                 plant = PooledFmuPlant(sc, fmu_paths, pool_for(fmu_paths))
-            res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop,
+            # the log in this process: a process of its own, forked per run from a sweep's process
+            # (which holds the FMU pool), made a serial run ~20 % slower (docs/performance.md)
+            res = execute(sc, out, task["engine"], plant=plant, extra_meta=meta, stop=stop, log_process=False,
                           fmu_dir=Path(next(iter(fmu_paths.values()))).parent if fmu_paths else None)
         except (SetupError, Exception) as exc:
             return finish(status="failed", error=_one_line(f"setting up the run failed: {exc}"))

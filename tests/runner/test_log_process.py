@@ -5,6 +5,7 @@ import errno
 import os
 import sys
 import threading
+from pathlib import Path
 
 import pytest
 
@@ -121,6 +122,23 @@ def test_execute_leaves_no_log_process_behind(tmp_path, paper, monkeypatch):
     res = execute(load_scenario(paper, ["simulation.t_end=0.2"]), tmp_path / "r.mcap", "direct")
     assert res.status == "ok" and len(forked) == 1
     assert _state(forked[0]) is None and not background._EXITING
+
+
+@pytest.mark.parametrize("engine", ["fmu", "direct"])
+def test_a_sweeps_runs_write_their_logs_in_process(tmp_path, monkeypatch, fmu_dir, engine):
+    """Even where a run alone would fork its log's process (the policy says yes here): forked per
+    run from a sweep's process, which holds the FMU pool, it made a serial run ~20 % slower
+    (measured, docs/performance.md), so run_one asks execute() for the log in process."""
+    from swarm_fmu_runner.cli.swarm_run import main
+    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: True)
+    forked = []
+    start = BackgroundRecorder.start.__func__
+    monkeypatch.setattr(BackgroundRecorder, "start", classmethod(lambda cls, stepc=None: forked.append(1) or start(cls, stepc)))
+    scenario = Path(__file__).resolve().parents[2] / "scenarios" / "montecarlo.yaml"
+    assert main([str(scenario), "-q", "--workers", "0", "--engine", engine, "--fmu-dir", str(fmu_dir),
+                 "-o", str(tmp_path / "sweep"), "--set", "sweep.runs=2", "--set", "simulation.t_end=0.3"]) == 0
+    assert forked == [] and len(list((tmp_path / "sweep").glob("run-*.mcap"))) == 2
 
 PROBE = r"""
 import sys, threading
