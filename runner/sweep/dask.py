@@ -149,13 +149,32 @@ def _workers(client) -> set:
         return set()
 
 
+#: what a worker's nanny sets by default (distributed.nanny.pre-spawn-environ); a LocalCluster's
+#: workers go without it (LOCAL_WORKER_CONFIG), a cluster the user started is told about it
+TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
+TRIM_ADVICE = (f"{TRIM_VARIABLE} is set in {{n}} worker(s) ({{value}}; Dask's nanny sets it by default), which"
+               " turns glibc's dynamic mmap threshold off: a run took 1.6x as long in such a worker here."
+               " Start the workers with DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON=\"{{'MALLOC_TRIM_THRESHOLD_': None}}\""
+               " (docs/clusters.md)")
+
+
+def trim_threshold():
+    """This worker's MALLOC_TRIM_THRESHOLD_ (None: not set); run on the workers by _Watch."""
+    import os
+    return os.environ.get(TRIM_VARIABLE)
+
+
 class _Watch:
-    """Workers connected: the bar's count, and a line above it when one joins or leaves."""
+    """Workers connected: the bar's count, and a line above it when one joins or leaves; on a
+    cluster the user started, one line if its workers run with MALLOC_TRIM_THRESHOLD_ set."""
 
     def __init__(self, session: Session, progress):
         self.session, self.progress = session, progress
         self.known: set | None = None
         self.last = 0.0
+        self.asked: set = set()          # workers whose environment was looked at
+        self.trimmed: dict = {}          # worker -> its MALLOC_TRIM_THRESHOLD_
+        self.advised = False
 
     def poll(self, force=False):
         now = time.monotonic()
@@ -175,6 +194,20 @@ class _Watch:
                                     " goes to another worker", info=True)
         self.known = ws
         self.progress.set_workers(len(ws))
+        if self.session.cluster is None and not self.advised and ws - self.asked:
+            self._ask(ws - self.asked)
+
+    def _ask(self, workers):
+        self.asked |= workers
+        try:
+            got = self.session.client.run(trim_threshold, workers=sorted(workers), on_error="return")
+        except Exception:                   # the scheduler is busy or gone: not worth a word
+            return
+        self.trimmed.update({w: v for w, v in got.items() if isinstance(v, str)})
+        if self.trimmed:
+            self.advised = True
+            values = sorted(set(self.trimmed.values()))
+            self.progress.write("dask: " + TRIM_ADVICE.format(n=len(self.trimmed), value=", ".join(values)), info=True)
 
 
 def _receive(client, output, info: dict, chunk: int):

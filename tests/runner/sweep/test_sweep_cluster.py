@@ -229,6 +229,8 @@ def test_a_worker_that_shares_no_file_and_joins_late(cluster, work):
         _kill(p)
     assert rc == 0, text
     assert "Traceback" not in text and "joined" in text
+    # a plain `dask worker`: its nanny set MALLOC_TRIM_THRESHOLD_, and the client said so once
+    assert text.count("MALLOC_TRIM_THRESHOLD_ is set in 1 worker(s) (65536;") == 1, text
     df = check_sweep(work / "out" / "montecarlo", 6)
     assert "6 runs in" in out and "6 ok" in out
     with cluster.client() as c:                                   # the worker sees none of it

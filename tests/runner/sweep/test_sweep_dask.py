@@ -94,6 +94,41 @@ def test_local_workers_run_without_the_profiler(tmp_path):
     assert out.stdout.strip() == "[(False, '5s', None)] None"
 
 
+
+def test_workers_of_a_cluster_the_user_started_are_told_about_malloc_trim(tmp_path):
+    """On a cluster the user started (Session.cluster None), one line above the bar when its
+    workers run with MALLOC_TRIM_THRESHOLD_ (a nanny's default), none when they do not; asked of
+    the workers themselves, once per sweep."""
+    script = tmp_path / "ask.py"
+    script.write_text(
+        "from dask.distributed import Client, LocalCluster\n"
+        "from swarm_fmu_runner.sweep.dask import Session, _Watch, start, stop\n"
+        "class Bar:\n"
+        "    def write(self, m, info=False): print('LINE', info, m)\n"
+        "    def set_workers(self, n): pass\n"
+        "def watch(client):\n"
+        "    w = _Watch(Session(client, None, 0.0, 'tcp://x'), Bar())\n"
+        "    w.poll(force=True); w.poll(force=True)\n"
+        "if __name__ == '__main__':\n"
+        "    client, cluster, _ = start(None, 1)             # ours: no MALLOC_TRIM_THRESHOLD_\n"
+        "    try:\n"
+        "        watch(client)\n"
+        "    finally:\n"
+        "        stop(client, cluster)\n"
+        "    print('--')\n"
+        "    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \\\n"
+        "            Client(cluster) as client:                # dask's defaults: the nanny sets it\n"
+        "        watch(client)\n")
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180, env=env)
+    assert out.returncode == 0, out.stderr
+    before, after = out.stdout.split("--\n")
+    assert "LINE" not in before
+    lines = [x for x in after.splitlines() if x.startswith("LINE")]
+    assert len(lines) == 1, after
+    assert lines[0].startswith("LINE True dask: MALLOC_TRIM_THRESHOLD_ is set in 2 worker(s) (65536;")
+    assert "PRE_SPAWN_ENVIRON" in lines[0]
+
 def test_a_dashboard_port_held_elsewhere_prints_nothing(tmp_path):
     """Port 8787 taken (a notebook's own Dask cluster, say): the LocalCluster's scheduler serves
     its HTTP routes on a free port and says nothing; dask warned "Port 8787 is already in use"
