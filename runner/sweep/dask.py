@@ -152,7 +152,7 @@ def _workers(client) -> set:
 #: what a worker's nanny sets by default (distributed.nanny.pre-spawn-environ); a LocalCluster's
 #: workers go without it (LOCAL_WORKER_CONFIG), a cluster the user started is told about it
 TRIM_VARIABLE = "MALLOC_TRIM_THRESHOLD_"
-TRIM_ADVICE = (f"{TRIM_VARIABLE} is set in {{n}} worker(s) ({{value}}; Dask's nanny sets it by default), which"
+TRIM_ADVICE = ("MALLOC_TRIM_THRESHOLD_ is set in {n} worker(s) ({value}; Dask's nanny sets it by default), which"
                " turns glibc's dynamic mmap threshold off: a run took 1.6x as long in such a worker here."
                " Start the workers with DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON=\"{{'MALLOC_TRIM_THRESHOLD_': None}}\""
                " (docs/clusters.md)")

@@ -88,11 +88,16 @@ def test_local_workers_run_without_the_profiler(tmp_path):
         "              os.environ.get('MALLOC_TRIM_THRESHOLD_'))).values()), os.environ.get('MALLOC_TRIM_THRESHOLD_'))\n"
         "    finally:\n"
         "        stop(client, cluster)\n")
-    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, env=env)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[(False, '5s', None)] None"
+    assert _run_without_trim(script, 120).strip() == "[(False, '5s', None)] None"
 
+
+def _run_without_trim(script, timeout) -> str:
+    """``script``'s stdout, run in a fresh interpreter whose environment has no
+    MALLOC_TRIM_THRESHOLD_ (so that what the workers have comes from the cluster alone)."""
+    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=timeout, env=env)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
 
 
 def test_workers_of_a_cluster_the_user_started_are_told_about_malloc_trim(tmp_path):
@@ -119,10 +124,7 @@ def test_workers_of_a_cluster_the_user_started_are_told_about_malloc_trim(tmp_pa
         "    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \\\n"
         "            Client(cluster) as client:                # dask's defaults: the nanny sets it\n"
         "        watch(client)\n")
-    env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180, env=env)
-    assert out.returncode == 0, out.stderr
-    before, after = out.stdout.split("--\n")
+    before, after = _run_without_trim(script, 180).split("--\n")
     assert "LINE" not in before
     lines = [x for x in after.splitlines() if x.startswith("LINE")]
     assert len(lines) == 1, after
