@@ -107,7 +107,7 @@ def ours(repeats=5, n=20000):
 def calls_per_step(scenario_path=PAPER):
     """(calls per step by kind, satellites) of the FMU engine on one step of the scenario."""
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner import fmi
     sc = load_scenario(scenario_path, ["simulation.t_end=0.02"])
@@ -142,7 +142,7 @@ def calls_per_step(scenario_path=PAPER):
 def loop_per_step(engine, repeats, t_end=10.0):
     """Median µs per step of the master loop, no sinks, on the paper scenario."""
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])

@@ -51,7 +51,7 @@ def load_base(rev: str, folder: Path, repo: Path = ROOT):
 
 def loop_us(make, sc):
     """µs per step of the master loop, no sinks."""
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.master import run
     plant, net = make(), make_network(sc)
     try:

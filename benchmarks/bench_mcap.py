@@ -145,7 +145,7 @@ def repr_floor(inputs, n_sats):
 
 def paper_inputs(t_end=20.0):
     """(sats, links, steps) as McapSink hands them to write_step over paper.yaml's first t_end s."""
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
@@ -307,8 +307,8 @@ def sink_forms(folder, sats, links, inputs, runs):
         rec.close()
         return (time.process_time() - t0) / len(frames) * 1e6
 
-    from swarm_fmu_fmus import compiled_log
-    stepc = compiled_log.build()
+    from swarm_fmu_fmus.compiled_pyx import LOG
+    stepc = LOG.build()
     forms = {"write_step (lists, pairs in the sink)": lambda: classic(folder / "classic.mcap"),
              "write_raw (values and link bytes)": lambda: raw(folder / "raw.mcap")}
     if stepc is not None:

@@ -35,7 +35,7 @@ T_ENDS = (100, 1000, 10_000)
 NETWORK_ALONE = textwrap.dedent("""
     import sys, time, tracemalloc
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     sc = load_scenario(sys.argv[1], [f"simulation.t_end={sys.argv[2]}", "simulation.log_every=1000"])
     block = int(sys.argv[3]) if len(sys.argv) > 3 else None
     s = [[0.1, -0.2, 0.3]] * len(sc.satellites)

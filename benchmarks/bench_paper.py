@@ -29,7 +29,7 @@ def logging_share(repeats):
     """Loop time with and without the MCAP sink, in this process, FMU engine."""
     from swarm_fmu.mcaplog import McapRecorder
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import McapSink

@@ -34,7 +34,7 @@ RING = ROOT / "scenarios" / "ring-64.yaml"
 
 
 def one(n, processes, t_end, tmp):
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S, summary_sink
     from swarm_fmu_runner.assemble import make_plant, open_recorder

@@ -39,7 +39,7 @@ class _Timed:
 def one(n, t_end, tmp, sinks_on=True):
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S, summary_sink
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant, open_recorder
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])

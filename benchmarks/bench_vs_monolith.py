@@ -46,7 +46,7 @@ def check_monolith(t_end=5.0, tol=1e-9):
     """max |monolith - direct engine| over sigma and omega of every satellite, every step."""
     import numpy as np
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant
     from swarm_fmu_runner.master import run
     sc = load_scenario(PAPER, [f"simulation.t_end={t_end}"])
@@ -92,7 +92,7 @@ def logging_share(repeats, tmp, t_end=100.0):
     Returns the shares of the run with the log: wall, CPU of this process, sink, log process."""
     import resource
     from swarm_fmu.scenario.loader import load_scenario
-    from swarm_fmu.network.make import make_network
+    from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu_runner.assemble import make_plant, open_recorder, start_log
     from swarm_fmu_runner.master import run
     from swarm_fmu_runner.sinks import McapSink

@@ -141,7 +141,7 @@ def check_imports(path: Path, text: str, pkg: str):
 
 def _copy_tree(src: Path, dst: Path):
     if src.is_dir():
-        shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd"))
+        shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.pxd", "*.pyx"))
     else:
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src, dst)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_fmu.mcaplog.recovery import McapWriteError
-from swarm_fmu.network.make import make_network
+from swarm_fmu.network import make as network_make
 from swarm_fmu.wiring.check import FmuInterfaceError
 
 from .first_build import build_first
@@ -97,6 +97,16 @@ def make_plant(scenario, engine: str, fmu_dir=None, processes: int = 1) -> Plant
         from .plant_procs import ProcessPlant
         return ProcessPlant(scenario, paths, processes, wiring)
     return FmuPlant(scenario, paths, wiring)
+
+
+def make_network(scenario, **kw):
+    """The scenario's network block (swarm_fmu.network.make.make_network), its rows computed by
+    the compiled rowsc where it is built (compiled_pyx.ROWS; else in Python: the same floats)."""
+    from swarm_fmu import extension
+    from swarm_fmu.network import rows
+    from swarm_fmu_fmus.compiled_pyx import ROWS
+    rows.use_compiled(extension.load(ROWS.path(), ROWS.name, ROWS.fallback))
+    return network_make.make_network(scenario, **kw)
 
 
 class SetupError(Exception):
@@ -189,8 +199,8 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
     in this one; the same bytes either way. ``own_process`` False: in this one."""
     from .procs_policy import background_log
-    from swarm_fmu_fmus import compiled_log
-    encoder = compiled_log.path()
+    from swarm_fmu_fmus.compiled_pyx import LOG
+    encoder = LOG.path()
     args = dict(stepc=None if encoder is None else str(encoder), satellites=[s.name for s in scenario.satellites],
                 links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                 metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
@@ -218,9 +228,9 @@ def start_log(out, processes: int = 1) -> object | None:
     if out is None or not background_log(processes=processes):
         return None
     from swarm_fmu.mcaplog.background import BackgroundRecorder
-    from swarm_fmu_fmus import compiled_log
+    from swarm_fmu_fmus.compiled_pyx import LOG
     try:
-        return BackgroundRecorder.start(compiled_log.path())
+        return BackgroundRecorder.start(LOG.path())
     except OSError:
         return None
 

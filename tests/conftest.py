@@ -32,12 +32,26 @@ def build_pythonfmu(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def stepc():
-    """The path of the log's compiled step encoder (swarm_fmu_fmus.compiled_log), built into the
+    """The path of the log's compiled step encoder (swarm_fmu_fmus.compiled_pyx.LOG), built into the
     build cache if it is not there; skipped only where Cython is missing or $SWARM_FMU_PURE_CORE
     asks for Python (a failed compile fails the test)."""
-    from swarm_fmu_fmus import compiled_log
-    if compiled_log.key() == "pure":
-        pytest.skip("no compiled log encoder: Cython missing or SWARM_FMU_PURE_CORE set")
-    path = compiled_log.build()
-    assert path is not None, "the log's encoder did not compile"
+    return _compiled("LOG")
+
+
+@pytest.fixture(scope="session")
+def rowsc():
+    """The network's compiled rows (swarm_fmu_fmus.compiled_pyx.ROWS), its module loaded, built
+    as ``stepc`` is."""
+    from swarm_fmu import extension
+    from swarm_fmu_fmus.compiled_pyx import ROWS
+    return extension.load(_compiled("ROWS"), ROWS.name, ROWS.fallback)
+
+
+def _compiled(which: str) -> str:
+    from swarm_fmu_fmus import compiled_pyx
+    ext = getattr(compiled_pyx, which)
+    if ext.key() == "pure":
+        pytest.skip(f"{ext.what} not compiled: Cython missing or SWARM_FMU_PURE_CORE set")
+    path = ext.build()
+    assert path is not None, f"{ext.what} did not compile"
     return str(path)

@@ -133,8 +133,9 @@ def run_sweep(scenario, args) -> int:
     if args.engine == "fmu":
         from swarm_fmu_fmus.build import ensure_built
         fmu_paths = ensure_built(Path(args.fmu_dir) if args.fmu_dir else None)
-    from swarm_fmu_fmus import compiled_log
-    compiled_log.build()            # the runs' logs encoded in C, here and in a LocalCluster's workers
+    from swarm_fmu_fmus import compiled_pyx
+    for ext in compiled_pyx.ALL:    # the runs' logs encoded and their network rows computed in C, here
+        ext.build()                 # and in a LocalCluster's workers
     tasks = tasks_for(scenario, planner, plans, output, args.engine, fmu_paths)
     session = shipment = None
     if use_dask:

@@ -3,12 +3,14 @@ from swarm_fmu_runner.cli.swarm_fmu import main
 
 
 def test_build_then_validate_is_clean(tmp_path, capsys):
-    from swarm_fmu_fmus import compiled_log
+    from swarm_fmu_fmus import compiled_pyx
     assert main(["build", "-o", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
         "AttitudeController.fmu", "AttitudeReference.fmu", "ReactionWheels.fmu", "SatelliteDynamics.fmu"]
-    out, encoder = capsys.readouterr().out, compiled_log.path()     # (None: Cython or cc missing here)
-    assert (f"built the log's compiled encoder: {encoder}" in out) if encoder else "encoder" not in out
+    out = capsys.readouterr().out
+    for ext in compiled_pyx.ALL:                                      # (None: Cython or cc missing here)
+        path = ext.path()
+        assert (f"built {ext.what} in C: {path}" in out) if path else ext.what not in out
     assert main(["validate", str(tmp_path)]) == 0
     assert capsys.readouterr().out.count("no problems found") == 4
 

@@ -7,7 +7,7 @@ import pytest
 
 from swarm_fmu.mcaplog import writer
 from swarm_fmu.scenario.loader import load_scenario
-from swarm_fmu_fmus import compiled_log
+from swarm_fmu_fmus.compiled_pyx import LOG
 from swarm_fmu_runner.assemble import execute
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -28,7 +28,7 @@ def test_the_run_uses_the_compiled_encoder_and_logs_the_same_bytes(tmp_path, mon
         return close(rec, *args, **kwargs)
     monkeypatch.setattr(writer.McapRecorder, "close", closing)
     a = execute(sc, tmp_path / "c.mcap", engine, fmu_dir=fmu_dir)
-    monkeypatch.setattr(compiled_log, "path", lambda cache=None: None)
+    monkeypatch.setattr(LOG, "path", lambda cache=None: None)
     b = execute(sc, tmp_path / "py.mcap", engine, fmu_dir=fmu_dir)
     assert used == [(engine == "fmu", True), (False, False)]
     assert a.status == b.status == "ok"

@@ -19,17 +19,16 @@ with the same bytes (tests/lib/mcaplog/test_mcap_stepc.py).
 """
 from __future__ import annotations
 
-import importlib.util
 import math
 import operator
 import struct
-import sys
 from array import array
 
 import numpy as np
 from orjson import OPT_SERIALIZE_NUMPY, dumps
 
 from ..analysis import pair_angles_deg, pair_angles_deg_of
+from ..extension import load
 from .links import STATE_FLOATS
 from .template import pieces
 from .tf import mrp_to_quat_xyzw, mrp_to_quat_xyzw_rows
@@ -48,26 +47,10 @@ def _pair_one(r, b) -> float:
     return pair_angles_deg([r, b], [(0, 1)])[0]
 
 
-_STEPC = {}                 #: path -> the compiled step encoder's module loaded from it (None: it cannot be)
-
-
 def load_stepc(path):
     """The compiled step encoder's module at ``path`` (None: none), loaded once per process; None,
     after one line on stderr, if it cannot be loaded there (another interpreter's build, say)."""
-    if path is None:
-        return None
-    path = str(path)
-    if path not in _STEPC:
-        try:
-            spec = importlib.util.spec_from_file_location("stepc", path)
-            mod = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(mod)
-            _STEPC[path] = mod
-        except (ImportError, OSError, AttributeError) as e:
-            print(f"swarm-fmu: the compiled log encoder {path} could not be loaded ({e}): writing the log"
-                  f" in Python (slower, the same bytes)", file=sys.stderr)
-            _STEPC[path] = None
-    return _STEPC[path]
+    return load(path, "stepc", "writing the log in Python (slower, the same bytes)")
 
 
 def text_encoder(stepc, template: bytes, channels):

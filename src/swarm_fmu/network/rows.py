@@ -12,12 +12,24 @@ master calls it while the plant steps, so that a plant across processes does not
 network between its workers' s and their torques (runner/master.py). Anything else (the first
 step of a block too, whose tables push(k) makes): nothing is done ahead, and coordination_rows(k)
 computes the rows after push(k).
+
+``use_compiled(rowsc)``: the rows of every Network in this process computed by the compiled
+rowsc.pyx (the runner loads it where it is built), which gives these floats in C.
 """
 from __future__ import annotations
 
 from math import sqrt
 
 import numpy as np
+
+_compiled = None         #: the compiled rowsc module (use_compiled), or None: the rows below
+
+
+def use_compiled(rowsc) -> None:
+    """Compute every Network's rows in this process with ``rowsc`` (the compiled rowsc.pyx's
+    module; None: with the Python below, its oracle)."""
+    global _compiled
+    _compiled = rowsc
 
 
 class CoordinationRows:
@@ -27,6 +39,7 @@ class CoordinationRows:
     are Network's)."""
 
     _ahead = None            # (k, rows) computed by prefetch(k)
+    _cblock = None           # the compiled rowsc.Block of the block's tables
     #: steps whose rows prefetch computed ahead (and coordination_rows returned)
     rows_ahead = 0
 
@@ -66,6 +79,11 @@ class CoordinationRows:
 
     def _rows(self, r: int) -> list[list[float]]:
         """The rows of the block's step r, from the history as it is."""
+        if _compiled is not None:
+            b = self._cblock
+            if b is None or b.tables is not self._K:     # a new block of tables
+                b = self._cblock = _compiled.Block(self._hist, self._K, self._idx, self._F, self.receivers)
+            return b.rows(r)
         if self.backend == "numpy":
             return self._rows_numpy(r)
         H = self._hist

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from swarm_fmu import extension
 from swarm_fmu.mcaplog import LinkColumns, McapRecorder, gathered, read_mcap
 from swarm_fmu.mcaplog.template import pieces
 
@@ -110,7 +111,7 @@ def test_a_build_that_cannot_be_loaded_falls_back_to_python_with_one_line(tmp_pa
     err = capsys.readouterr().err
     assert err.count("could not be loaded") == 1 and "writing the log in Python" in err
     assert len(read_mcap(tmp_path / "x.mcap")["/pairs"]) == 1
-    gathered._STEPC.pop(str(bad))
+    extension._LOADED.pop(str(bad))
 
 
 def test_a_layout_the_encoder_cannot_take_is_refused(stepc):
