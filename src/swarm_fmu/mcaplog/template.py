@@ -80,22 +80,33 @@ def pieces(template: bytes) -> list[list[bytes]]:
     more than its %s), with %% read as %."""
     out = []
     for line in template.split(b"\n"):
-        parts, lit, k = [], bytearray(), 0
-        while k < len(line):
-            at = line.find(b"%", k)
-            if at < 0:
-                lit += line[k:]
-                break
-            lit += line[k:at]
-            code = line[at + 1:at + 2]
-            if code == b"s":
-                parts.append(bytes(lit))
-                lit = bytearray()
-            elif code == b"%":
-                lit += b"%"
-            else:
-                raise ValueError(f"template: %{code.decode(errors='replace')} is not %s or %%")
-            k = at + 2
-        parts.append(bytes(lit))
-        out.append(parts)
+        if b"%%" not in line:          # most lines: one split in C (a ring of 256: 16 -> 1 ms)
+            parts = line.split(b"%s")
+            if line.count(b"%") != len(parts) - 1:
+                _line_pieces(line)     # a % that is not %s: raises, naming the code
+            out.append(parts)
+        else:
+            out.append(_line_pieces(line))
     return out
+
+
+def _line_pieces(line: bytes) -> list[bytes]:
+    """pieces() of one line, read byte by byte: %s splits, %% is %, any other % is an error."""
+    parts, lit, k = [], bytearray(), 0
+    while k < len(line):
+        at = line.find(b"%", k)
+        if at < 0:
+            lit += line[k:]
+            break
+        lit += line[k:at]
+        code = line[at + 1:at + 2]
+        if code == b"s":
+            parts.append(bytes(lit))
+            lit = bytearray()
+        elif code == b"%":
+            lit += b"%"
+        else:
+            raise ValueError(f"template: %{code.decode(errors='replace')} is not %s or %%")
+        k = at + 2
+    parts.append(bytes(lit))
+    return parts

@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from swarm_fmu import extension
 from swarm_fmu.mcaplog import LinkColumns, McapRecorder, gathered, read_mcap
+from swarm_fmu.mcaplog import template
 from swarm_fmu.mcaplog.template import pieces
 
 
@@ -95,6 +96,24 @@ def test_template_pieces_put_back_are_the_template(tmp_path):
     assert rebuilt == tmpl % tuple(values)
     with pytest.raises(ValueError, match="%d is not %s"):
         pieces(b"a%db")
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=40).map(lambda b: bytes(b"as%x\n"[c % 5] for c in b)))
+def test_template_pieces_split_fast_as_byte_by_byte(text):
+    """pieces' one split per line (lines without %%) gives the byte-by-byte reading's pieces, and
+    refuses what it refuses."""
+    def slow(t):
+        return [template._line_pieces(line) for line in t.split(b"\n")]
+    try:
+        want = slow(text)
+    except ValueError as e:
+        with pytest.raises(ValueError) as got:
+            pieces(text)
+        assert str(got.value) == str(e)
+    else:
+        assert pieces(text) == want and (text % tuple(b"" for _ in range(sum(len(p) - 1 for p in want)))
+                                         == b"\n".join(b"".join(p) for p in want))
 
 
 def test_a_build_that_cannot_be_loaded_falls_back_to_python_with_one_line(tmp_path, capsys, swarm):
