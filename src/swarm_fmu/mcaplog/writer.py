@@ -36,6 +36,28 @@ METADATA_NAME = "swarm_fmu"
 STATUS_METADATA_NAME = "swarm_fmu_status"
 
 
+def _pair_names(sats, want) -> tuple:
+    """The names "<i>-<j>" (i < j) of every pair of satellites ``sats`` in pair order, or (``want``
+    a set) of those of them that are in ``want``, found from its names (a ring of 256 has 32640
+    pairs, of which it logs 512) with the same result as filtering all of them."""
+    n = len(sats)
+    if want is None:
+        return tuple(f"{sats[i]}-{sats[j]}" for i in range(n) for j in range(i + 1, n))
+    index = {}
+    for i, name in enumerate(sats):
+        index.setdefault(name, []).append(i)
+    found = set()
+    for p in want:
+        if type(p) is not str:
+            continue
+        at = p.find("-")
+        while at >= 0:                          # every split of the name into two satellites' names
+            for i in index.get(p[:at], ()):
+                found.update((i, j) for j in index.get(p[at + 1:], ()) if i < j)
+            at = p.find("-", at + 1)
+    return tuple(f"{sats[i]}-{sats[j]}" for i, j in sorted(found))
+
+
 class McapRecorder:
     """Writes one simulation run to an MCAP file, atomically.
 
@@ -68,10 +90,9 @@ class McapRecorder:
         self._path = Path(path)
         self._satellites = sats
         self._links = lks
-        every = tuple(f"{sats[i]}-{sats[j]}" for i in range(len(sats)) for j in range(i + 1, len(sats)))
         #: the pairs /pairs carries (scenario output.pairs): default all, else a subset in pair order
         want = None if pairs is None else set(pairs)
-        self._pair_names = every if want is None else tuple(p for p in every if p in want)
+        self._pair_names = _pair_names(sats, want)
         if want is not None and len(self._pair_names) != len(want):
             raise ValueError(f"pairs: not pairs '<i>-<j>' (i < j) of these satellites: "
                              f"{sorted(want - set(self._pair_names))[:5]}")

@@ -8,9 +8,11 @@ import struct
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from swarm_fmu.analysis import pair_angles_deg, pair_angles_deg_of
 from swarm_fmu.mcaplog import LinkColumns, McapRecorder, gathered, read_mcap
+from swarm_fmu.mcaplog.writer import _pair_names
 
 
 def _same(a, b):
@@ -142,3 +144,15 @@ def test_a_step_write_raw_cannot_take_is_refused_and_nothing_is_written(tmp_path
     assert len(pairs) == 3
     assert _same(pairs.iloc[2].tolist(), pair_angles_deg([s[0] for s in swarm.step(2)[1]]))
     assert pairs.iloc[1].tolist() == [0.0, 0.0, 0.0]      # the raw step: every sigma 0.1, 0.1, 0.1
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.text("ab-", min_size=1, max_size=4), min_size=1, max_size=6, unique=True), st.data())
+def test_the_pairs_asked_for_are_found_by_name_as_by_filtering_every_pair(sats, data):
+    """writer._pair_names from the names asked for (names with '-' in them too, and names
+    that are no pair) gives the pairs, in pair order, that filtering all of them gives."""
+    every = [f"{a}-{b}" for i, a in enumerate(sats) for b in sats[i + 1:]]
+    named = st.sampled_from(every) if every else st.nothing()
+    want = set(data.draw(st.lists(named | st.text("ab-", max_size=6), max_size=8)))
+    assert _pair_names(sats, None) == tuple(every)
+    assert _pair_names(sats, want) == tuple(p for p in every if p in want)
