@@ -198,17 +198,18 @@ def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = No
     """The run's MCAP recorder: in a process of its own where a core is free for it
     (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
     in this one; the same bytes either way. ``own_process`` False: in this one."""
-    from .procs_policy import background_log
+    from .procs_policy import IDLE, background_log
     from swarm_fmu_fmus.compiled_pyx import LOG
     encoder = LOG.path()
     args = dict(stepc=None if encoder is None else str(encoder), satellites=[s.name for s in scenario.satellites],
                 links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
                 metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
                 components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
-    if own_process and background_log(plant):
+    how = background_log(plant) if own_process else None
+    if how is not None:
         from swarm_fmu.mcaplog.background import BackgroundRecorder
         try:
-            return (started or BackgroundRecorder.start()).open(Path(out), **args)
+            return (started or BackgroundRecorder.start(idle=how == IDLE)).open(Path(out), **args)
         except McapWriteError:
             raise
         except OSError:                # no process could be made (EAGAIN, ENOMEM): in this one
@@ -224,13 +225,14 @@ def start_log(out, processes: int = 1) -> object | None:
     (a smaller process to fork, and the writer imported there while the FMUs load here); None
     where the log will be written in this process. open_recorder(started=...) opens it;
     .discard() ends it unused."""
-    from .procs_policy import background_log
-    if out is None or not background_log(processes=processes):
+    from .procs_policy import IDLE, background_log
+    how = None if out is None else background_log(processes=processes)
+    if how is None:
         return None
     from swarm_fmu.mcaplog.background import BackgroundRecorder
     from swarm_fmu_fmus.compiled_pyx import LOG
     try:
-        return BackgroundRecorder.start(LOG.path())
+        return BackgroundRecorder.start(LOG.path(), idle=how == IDLE)
     except OSError:
         return None
 

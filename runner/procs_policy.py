@@ -89,16 +89,33 @@ def split(n: int, p: int, master_share: float | None = None) -> list[tuple[int, 
     return out
 
 
+#: background_log's answers: the log in a process of its own on a free core, or at idle priority
+CORE, IDLE = "core", "idle"
+
+
 def background_log(plant=None, cpus: int | None = None, threads: int | None = None,
-                   processes: int | None = None) -> bool:
-    """Whether a run's MCAP is written by a process of its own (swarm_fmu.mcaplog.background):
-    on Linux, when a core is free next to the plant's processes (``plant.processes``, or
-    ``processes`` for a plant not made yet), and when no other thread runs
-    here (a fork is safe then; a Dask worker's runs stay in process). ``SWARM_FMU_LOG_PROCESS``
-    = 0 keeps the log in process, = 1 asks for the process even without a free core."""
+                   processes: int | None = None) -> str | None:
+    """Whether a run's MCAP is written by a process of its own (swarm_fmu.mcaplog.background), and
+    how; None: in this process. Only on Linux, and when no other thread runs here (a fork is safe
+    then; a Dask worker's runs stay in process). Then, with the plant's P processes
+    (``plant.processes``, or ``processes`` for a plant not made yet):
+
+    - CORE when a core is free next to them;
+    - IDLE when they take every core and P >= 2: the log's process runs at idle priority
+      (SCHED_IDLE), in the moments the lock-stepped processes wait for one another, instead of
+      on the master's critical path (ring of 256, P = 2 on 2 cores: 0.143 against 0.174 s per
+      simulated second in process, medians of 5 alternated rounds; docs/processes.md);
+    - None with one process and no free core (it would wait for nothing but the run).
+
+    ``SWARM_FMU_LOG_PROCESS`` = 0 keeps the log in process, = 1 asks for CORE where it would be None."""
     want = os.environ.get("SWARM_FMU_LOG_PROCESS", "")
     threads = threading.active_count() if threads is None else threads
     if want == "0" or not sys.platform.startswith("linux") or threads != 1:
-        return False
+        return None
     cpus = usable_cpus() if cpus is None else cpus
-    return want == "1" or cpus > (processes if processes is not None else getattr(plant, "processes", 1))
+    p = processes if processes is not None else getattr(plant, "processes", 1)
+    if cpus > p:
+        return CORE
+    if p >= 2:
+        return IDLE
+    return CORE if want == "1" else None

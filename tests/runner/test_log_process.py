@@ -5,6 +5,7 @@ import errno
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -16,29 +17,72 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fo
 
 
 def test_policy(monkeypatch):
-    from swarm_fmu_runner.procs_policy import background_log
+    from swarm_fmu_runner.procs_policy import CORE, IDLE, background_log
 
     class P:
         processes = 2
     monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
-    assert background_log(None, cpus=2, threads=1) is True
-    assert background_log(None, cpus=1, threads=1) is False      # no core to spare
-    assert background_log(P(), cpus=2, threads=1) is False       # the plant's processes take both
-    assert background_log(P(), cpus=4, threads=1) is True
-    assert background_log(None, cpus=8, threads=2) is False      # another thread: never fork
+    assert background_log(None, cpus=2, threads=1) == CORE
+    assert background_log(None, cpus=1, threads=1) is None       # no core to spare, nothing to wait for
+    assert background_log(P(), cpus=2, threads=1) == IDLE        # the plant's processes take both
+    assert background_log(None, cpus=2, threads=1, processes=3) == IDLE
+    assert background_log(P(), cpus=4, threads=1) == CORE
+    assert background_log(None, cpus=8, threads=2) is None       # another thread: never fork
     monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "0")
-    assert background_log(None, cpus=8, threads=1) is False
+    assert background_log(None, cpus=8, threads=1) is None
+    assert background_log(P(), cpus=2, threads=1) is None
     monkeypatch.setenv("SWARM_FMU_LOG_PROCESS", "1")
-    assert background_log(None, cpus=1, threads=1) is True
-    assert background_log(None, cpus=8, threads=2) is False      # not even when asked
+    assert background_log(None, cpus=1, threads=1) == CORE
+    assert background_log(P(), cpus=2, threads=1) == IDLE
+    assert background_log(None, cpus=8, threads=2) is None       # not even when asked
     stop = threading.Event()
     t = threading.Thread(target=stop.wait)
     t.start()
     try:                                                          # counted by default
-        assert background_log(None, cpus=8) is False
+        assert background_log(None, cpus=8) is None
     finally:
         stop.set()
         t.join()
+
+
+@pytest.mark.parametrize("idle", [False, True])
+def test_the_log_process_at_idle_priority_where_asked(idle, tmp_path):
+    rec = BackgroundRecorder.start(idle=idle)
+    try:
+        for _ in range(200):                                      # the child sets it first thing
+            policy = os.sched_getscheduler(rec._pid)
+            if policy == os.SCHED_IDLE or not idle:
+                break
+            time.sleep(0.01)
+        assert policy == (os.SCHED_IDLE if idle else os.SCHED_OTHER)
+        rec.open(tmp_path / "x.mcap", ("a",), ())
+        assert rec.close("ok") == tmp_path / "x.mcap" and McapRecorder is not None
+    finally:
+        rec.reap()
+
+
+def test_a_run_over_every_core_logs_from_a_process_at_idle_priority(tmp_path, monkeypatch, fmu_dir):
+    """execute(processes=P) with P processes on P cores: the log's process is started idle (its
+    bytes are the in-process recorder's: tests/runner/test_plant_procs.py)."""
+    from swarm_fmu.mcaplog import read_mcap
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner import assemble, procs_policy
+    monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
+    monkeypatch.setattr(procs_policy, "usable_cpus", lambda: 2)
+    monkeypatch.setattr(procs_policy.threading, "active_count", lambda: 1)   # (pytest-xdist's threads)
+    started, start = [], BackgroundRecorder.start.__func__
+
+    def spy(cls, stepc=None, idle=False):
+        started.append(idle)
+        return start(cls, stepc, idle)
+    monkeypatch.setattr(BackgroundRecorder, "start", classmethod(spy))
+    ring = Path(__file__).resolve().parents[2] / "scenarios" / "ring-64.yaml"
+    sc = load_scenario(ring, ["satellites.generate.count=4", "simulation.t_end=0.2"])
+    for processes, want in ((2, [True]), (1, [False])):
+        started.clear()
+        res = assemble.execute(sc, tmp_path / f"p{processes}.mcap", "fmu", fmu_dir=fmu_dir, processes=processes)
+        assert res.status == "ok" and started == want
+        assert len(read_mcap(tmp_path / f"p{processes}.mcap")["/sat/sat4/state"]) == 3
 
 
 def test_no_process_to_be_had_the_log_is_written_in_process(tmp_path, monkeypatch, paper):
@@ -46,7 +90,7 @@ def test_no_process_to_be_had_the_log_is_written_in_process(tmp_path, monkeypatc
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner.assemble import open_recorder
     monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
-    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: True)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: "core")
 
     def no_fork():
         raise BlockingIOError(errno.EAGAIN, "Resource temporarily unavailable")
@@ -110,12 +154,12 @@ def test_execute_leaves_no_log_process_behind(tmp_path, paper, monkeypatch):
     from swarm_fmu.mcaplog import background
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner.assemble import execute
-    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: True)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: "core")
     forked = []
     start = BackgroundRecorder.start.__func__
 
-    def spy(cls, stepc=None):
-        rec = start(cls, stepc)
+    def spy(cls, stepc=None, idle=False):
+        rec = start(cls, stepc, idle)
         forked.append(rec._pid)
         return rec
     monkeypatch.setattr(BackgroundRecorder, "start", classmethod(spy))
@@ -131,10 +175,10 @@ def test_a_sweeps_runs_write_their_logs_in_process(tmp_path, monkeypatch, fmu_di
     (measured, docs/performance.md), so run_one asks execute() for the log in process."""
     from swarm_fmu_runner.cli.swarm_run import main
     monkeypatch.delenv("SWARM_FMU_LOG_PROCESS", raising=False)
-    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: True)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: "core")
     forked = []
     start = BackgroundRecorder.start.__func__
-    monkeypatch.setattr(BackgroundRecorder, "start", classmethod(lambda cls, stepc=None: forked.append(1) or start(cls, stepc)))
+    monkeypatch.setattr(BackgroundRecorder, "start", classmethod(lambda cls, stepc=None, idle=False: forked.append(1) or start(cls, stepc, idle)))
     scenario = Path(__file__).resolve().parents[2] / "scenarios" / "montecarlo.yaml"
     assert main([str(scenario), "-q", "--workers", "0", "--engine", engine, "--fmu-dir", str(fmu_dir),
                  "-o", str(tmp_path / "sweep"), "--set", "sweep.runs=2", "--set", "simulation.t_end=0.3"]) == 0
@@ -172,7 +216,7 @@ def test_a_log_process_that_dies_before_opening_falls_back_to_in_process(tmp_pat
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner.assemble import open_recorder
     assert BackgroundRecorder.start().close() is None          # never opened: ended, nothing made
-    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: True)
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None: "core")
     started = BackgroundRecorder.start()
     os.kill(started._pid, signal.SIGKILL)
     os.waitpid(started._pid, 0)

@@ -112,14 +112,16 @@ class BackgroundRecorder:
         self.open(path, satellites, links, **kwargs)
 
     @classmethod
-    def start(cls, stepc=None) -> "BackgroundRecorder":
+    def start(cls, stepc=None, idle: bool = False) -> "BackgroundRecorder":
         """The process, forked now; ``stepc``: the compiled encoder open() will name, loaded
-        there while it waits (its first load, ~1 ms, is then not in open()'s answer)."""
+        there while it waits (its first load, ~1 ms, is then not in open()'s answer); ``idle``:
+        it runs at idle priority (SCHED_IDLE, else nice 19), only when a core has nothing else
+        to do."""
         self = cls.__new__(cls)
-        self._start(stepc)
+        self._start(stepc, idle)
         return self
 
-    def _start(self, stepc=None):
+    def _start(self, stepc=None, idle: bool = False):
         _reap()                        # earlier log processes that have exited since
         r, w = os.pipe()
         rr, rw = os.pipe()
@@ -135,7 +137,7 @@ class BackgroundRecorder:
                 os.close(fd)
             raise
         if pid == 0:                   # the child: never returns
-            _child(r, rw, keep={r, rw}, stepc=None if stepc is None else str(stepc))
+            _child(r, rw, keep={r, rw}, stepc=None if stepc is None else str(stepc), idle=idle)
         os.close(r)
         os.close(rw)
         self._pid, self._w, self._r = pid, w, os.fdopen(rr, "rb")

@@ -43,11 +43,14 @@ def _uncolumn(c):
     return array("d", data).tolist() if code == "d" else list(map(bool, data))
 
 
-def child(r: int, rw: int, keep, stepc=None):
+def child(r: int, rw: int, keep, stepc=None, idle: bool = False):
     """The log's process: import the writer (and load the compiled encoder ``stepc``), make the
     recorder when told to (``open``), write every step it is sent, close when told or when the
-    pipe ends. Leaves by os._exit: no atexit handler, no inherited buffer flushed."""
+    pipe ends; at idle priority if ``idle``. Leaves by os._exit: no atexit handler, no inherited
+    buffer flushed."""
     try:
+        if idle:
+            _idle_priority()
         for s in _SIGNALS:             # the simulating process says when the log ends
             signal.signal(s, signal.SIG_IGN)
         for fd in _open_fds():         # another process's pipe held here would hide its EOF
@@ -85,6 +88,18 @@ def child(r: int, rw: int, keep, stepc=None):
         pass
     finally:
         os._exit(0)
+
+
+def _idle_priority():
+    """This process runs only when a core has nothing else to do: SCHED_IDLE, else (no such
+    policy here) the lowest nice value."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        try:
+            os.nice(19)
+        except OSError:
+            pass
 
 
 def _frame(inp):
