@@ -84,11 +84,12 @@ def logging_share(repeats, tmp, t_end=100.0):
     """The paper's master loop (FMU engine) with and without the MCAP sink, interleaved, both
     with the run summary's sink (as swarm-run runs it: what the log adds to the run), the
     recorder chosen as swarm-run chooses it (assemble.open_recorder: in a process of its own
-    where a core is free); from opening the log to closing it; which of the two goes first
-    alternates from one repeat to the next. Medians of: the wall time, this
-    process's CPU time (immune to other jobs taking the core, not to a busy sibling), the CPU
-    time inside the sink on the steps it logs and in the close, and the CPU time of the log's
-    own process (0 in process).
+    where a core is free); from opening the log to closing it and the plant, in execute()'s
+    order (a log's own process finishes the file while the plant closes); the plant's close is
+    in both runs' time. Which of the two goes first alternates from one repeat to the next.
+    Medians of: the wall time, this process's CPU time (immune to other jobs taking the core,
+    not to a busy sibling), the CPU time inside the sink on the steps it logs and in the
+    close, and the CPU time of the log's own process (0 in process).
     Returns the shares of the run with the log: wall, CPU of this process, sink, log process."""
     import resource
     from swarm_fmu.scenario.loader import load_scenario
@@ -126,13 +127,21 @@ def logging_share(repeats, tmp, t_end=100.0):
                     spent[0] += clock() - c
                 sinks.insert(0, timed)
             run(sc, plant, net, sinks)
-            c1 = time.process_time()
-            if log:
+            closing = 0.0
+            if log and hasattr(rec, "finish"):   # as execute() (run_log.close_log_and_plant): the log's
+                rec.finish("ok")                 # process finishes the file while the plant closes,
+                plant.close()                    # then exits (reap)
+                c1 = time.process_time()
                 rec.close("ok")
-            wall, cpu, closing = time.perf_counter() - t0, time.process_time() - c0, time.process_time() - c1
-            plant.close()
-            if log and hasattr(rec, "reap"):   # as execute(): the log's process exits while the plant
-                rec.reap()                     # closes; reaped, its CPU time is counted
+                closing = time.process_time() - c1
+                rec.reap()                       # reaped: its CPU time is counted
+            else:
+                if log:
+                    c1 = time.process_time()
+                    rec.close("ok")
+                    closing = time.process_time() - c1
+                plant.close()
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             got[log].append((wall, cpu, spent[0] + closing, children_cpu() - k0))
     med = {log: [statistics.median(r[j] for r in rows) for j in range(4)] for log, rows in got.items()}
     (w1, c1, sink, child), (w0, c0, _, _) = med[True], med[False]

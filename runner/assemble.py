@@ -15,8 +15,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from swarm_fmu.mcaplog.recovery import McapWriteError
 from swarm_fmu.network import make as network_make
 from swarm_fmu.wiring.check import FmuInterfaceError
@@ -26,8 +24,10 @@ from .fmu_error import FmuError
 from .master import Progress, run
 from .signals import Interrupted
 from .plant import Plant
+from .run_log import (RUN_KEYS, LogError, attachments, close_log_and_plant, from_log,  # noqa: F401 (from here too)
+                      metadata, open_recorder, start_log, write_error_message)
 from .sinks import McapSink
-from .summary_sink import FLOOR_WINDOW_S, SummarySink, floor_measures, selected_pair_names
+from .summary_sink import FLOOR_WINDOW_S, SummarySink, floor_measures
 
 
 class DirectEngineRefused(FmuInterfaceError):
@@ -131,112 +131,6 @@ class Outcome:
         return max(self.summary.steps - 1, 0) * self.summary.h
 
 
-def metadata(scenario, engine: str, extra: dict | None = None, plant=None) -> dict[str, str]:
-    """The MCAP's ``swarm_fmu`` metadata record of a run: the settings, the ``--set`` overrides,
-    and (``fmus``, JSON) the model name, GUID and sha256 of every FMU the run used."""
-    import json
-    import swarm_fmu
-    sim = scenario.simulation
-    meta = {"version": swarm_fmu.__version__, "scenario": scenario.name, "h": repr(sim.h),
-            "t_end": repr(sim.t_end), "seed": str(sim.seed), "engine": engine,
-            "log_every": str(sim.log_every), "substeps": str(sim.substeps),
-            "overrides": json.dumps(list(scenario.overrides)),
-            "fmus": json.dumps(getattr(plant, "sources", {}), sort_keys=True)}
-    meta.update({k: str(v) for k, v in (extra or {}).items()})
-    return meta
-
-
-def attachments(scenario) -> list[tuple[str, bytes, str]]:
-    return [("scenario.yaml", scenario.source_text.encode("utf-8"), "application/yaml"),
-            ("effective.yaml", (scenario.effective_text or scenario.source_text).encode("utf-8"),
-             "application/yaml")]
-
-
-#: the metadata keys every run writes; any other key (a sweep's) is carried over by from_log
-RUN_KEYS = ("version", "scenario", "h", "t_end", "seed", "engine", "log_every", "substeps", "overrides", "fmus")
-
-
-class LogError(ValueError):
-    """A log that cannot be re-made (not a swarm-fmu MCAP, or it lacks what a run records)."""
-
-
-def from_log(path):
-    """(scenario, engine, extra metadata) of the run recorded in the MCAP at ``path``: the
-    effective (merged) scenario it carries, with its original file text and ``--set`` overrides
-    for the new log's own record, so that the re-made MCAP is byte-identical where the FMUs are."""
-    import dataclasses
-    import json
-    import os
-    import tempfile
-    from swarm_fmu.mcaplog.reader import _load
-    from swarm_fmu.scenario.loader import load_scenario
-    try:
-        log = _load(path, messages=False)
-    except Exception as e:  # noqa: BLE001 - not an MCAP, truncated, bad CRC ...
-        raise LogError(f"{path}: cannot read it as an MCAP log: {e}") from None
-    meta = log.metadata.get("swarm_fmu")
-    if meta is None or "effective.yaml" not in log.attachments or "scenario.yaml" not in log.attachments:
-        raise LogError(f"{path}: not a swarm-fmu run log (no swarm_fmu metadata or no effective.yaml)")
-    effective = log.attachments["effective.yaml"].decode("utf-8")
-    with tempfile.TemporaryDirectory(prefix="swarm_fmu_from_") as tmp:
-        f = os.path.join(tmp, f"{meta.get('scenario', 'scenario')}.yaml")
-        with open(f, "w", encoding="utf-8") as fh:
-            fh.write(effective)
-        sc = load_scenario(f)
-    try:
-        overrides = tuple(json.loads(meta.get("overrides", "[]")))
-    except ValueError:                 # a log of an older version: space-separated
-        overrides = tuple(meta.get("overrides", "").split())
-    sc = dataclasses.replace(sc, source_text=log.attachments["scenario.yaml"].decode("utf-8"),
-                             overrides=overrides, effective_text=effective)
-    extra = {k: str(v) for k, v in meta.items() if k not in RUN_KEYS}
-    return sc, meta.get("engine", "fmu"), extra
-
-
-def open_recorder(scenario, out: Path, engine: str, extra_meta: dict | None = None, plant=None, started=None,
-                  own_process: bool = True):
-    """The run's MCAP recorder: in a process of its own where a core is free for it
-    (procs_policy.background_log; ``started``: that process, forked earlier by start_log), else
-    in this one; the same bytes either way. ``own_process`` False: in this one."""
-    from .procs_policy import IDLE, background_log
-    from swarm_fmu_fmus.compiled_pyx import LOG
-    encoder = LOG.path()
-    args = dict(stepc=None if encoder is None else str(encoder), satellites=[s.name for s in scenario.satellites],
-                links=[(lk.sender_name, lk.receiver_name) for lk in scenario.network.links],
-                metadata=metadata(scenario, engine, extra_meta, plant), attachments=attachments(scenario),
-                components=getattr(plant, "extra_topics", ()), pairs=selected_pair_names(scenario))
-    how = background_log(plant) if own_process else None
-    if how is not None:
-        from swarm_fmu.mcaplog.background import BackgroundRecorder
-        try:
-            return (started or BackgroundRecorder.start(idle=how == IDLE)).open(Path(out), **args)
-        except McapWriteError:
-            raise
-        except OSError:                # no process could be made (EAGAIN, ENOMEM): in this one
-            pass
-    elif started is not None:
-        started.discard()
-    from swarm_fmu.mcaplog.writer import McapRecorder
-    return McapRecorder(Path(out), **args)
-
-
-def start_log(out, processes: int = 1) -> object | None:
-    """The log's own process forked now, before the plant (over ``processes`` processes) is made
-    (a smaller process to fork, and the writer imported there while the FMUs load here); None
-    where the log will be written in this process. open_recorder(started=...) opens it;
-    .discard() ends it unused."""
-    from .procs_policy import IDLE, background_log
-    how = None if out is None else background_log(processes=processes)
-    if how is None:
-        return None
-    from swarm_fmu.mcaplog.background import BackgroundRecorder
-    from swarm_fmu_fmus.compiled_pyx import LOG
-    try:
-        return BackgroundRecorder.start(LOG.path(), idle=how == IDLE)
-    except OSError:
-        return None
-
-
 def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_dir=None,
             extra_meta: dict | None = None, stop=None, progress: Progress | None = None,
             processes: int = 1, log_process: bool = True) -> Outcome:
@@ -297,44 +191,12 @@ def execute(scenario, out: Path | None, engine: str = "fmu", *, plant=None, fmu_
     except BaseException as e:         # e.g. SystemExit from a SIGTERM handler: close, then stop
         status, message, interrupt = "interrupted", f"interrupted ({type(e).__name__})", e
     finally:
-        final = None
-        try:
-            if rec is not None:
-                try:
-                    final = rec.close(status, message=message) if status != "ok" else rec.close("ok")
-                except McapWriteError as e:    # now, or raised again for the earlier one
-                    status, werr, final = "failed", e, e.kept
-        finally:
-            plant.close()              # an instance that went fatal is left alone (fmi.Instance)
-            if hasattr(rec, "reap"):   # the log's process exits while the plant closes
-                rec.reap()
+        final, close_err = close_log_and_plant(rec, plant, status, message)
+        if close_err is not None:
+            status, werr = "failed", close_err
     if werr is not None:
         message = write_error_message(werr, message if message != str(werr) else "")
     return Outcome(status, message, summary, final, time.perf_counter() - t0, interrupt, werr, build_s, built)
-
-
-def write_error_message(e: McapWriteError, also: str = "") -> str:
-    """One line for a log that could not be written: which file, what, at what time, what is kept."""
-    def at(t_ns):
-        return f"t = {t_ns / 1e9:g} s" if t_ns is not None else "the start"
-    when = "before the first step" if e.t_ns is None else f"at {at(e.t_ns)}"
-    head = f"cannot write the log {e.path}: {e.doing} {e.file.name} failed {when}: {e.reason}"
-    if also:
-        head += f" (the run itself: {also})"
-    if e.kept is None:
-        tail = "nothing was kept" if e.doing != "creating" else "nothing was run or written"
-    elif e.kept.name.endswith(".part"):
-        tail = (f"the complete log stays in {e.kept} (the folder allows no rename or removal; the next run"
-                f" into {e.path.name} recovers it as {e.path.stem}.recovered.mcap)" if e.finalized else
-                f"the unfinished log {e.kept} could not be removed")
-    elif e.finalized and not e.steps_kept:
-        tail = f"partial log kept (no step fitted; its metadata and attachments only): {e.kept}"
-    elif e.finalized:
-        tail = f"partial log kept, up to {at(e.t_kept_ns)} ({e.steps_kept} logged steps): {e.kept}"
-    else:
-        tail = (f"partial log kept without its index (no room left; readable by a linear scan), up to"
-                f" {at(e.t_kept_ns)}: {e.kept}")
-    return f"{head}; {tail}"
 
 
 # ---- the reproduction's measures of one run -------------------------------------------------

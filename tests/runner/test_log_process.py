@@ -168,6 +168,56 @@ def test_execute_leaves_no_log_process_behind(tmp_path, paper, monkeypatch):
     assert _state(forked[0]) is None and not background._EXITING
 
 
+def test_finish_lets_the_child_finish_the_file_before_close_waits(tmp_path):
+    """finish() sends the close and returns; the child makes the file final on its own; close()
+    then answers with it, and a second finish or close changes nothing."""
+    rec = BackgroundRecorder(tmp_path / "x.mcap", ("a",), ())
+    rec.write_step(0, [[0.0] * 22], ([0.0] * 3, [0.0] * 3), (), ())
+    rec.finish("interrupted", "stopped")
+    target = tmp_path / "x.interrupted.mcap"
+    for _ in range(500):
+        if target.exists():
+            break
+        time.sleep(0.01)
+    assert target.exists() and not rec._closed                   # final before close() was called
+    rec.finish("ok")
+    assert rec.close("ok") == target and rec.close() == target   # finish's status, not close's
+    rec.reap()
+    from swarm_fmu.mcaplog import read_mcap, read_metadata
+    assert read_metadata(target)["swarm_fmu_status"]["status"] == "interrupted"
+    assert len(read_mcap(target)["/sat/a/state"]) == 1
+
+
+def test_finish_to_a_child_that_is_gone_is_said_by_close(tmp_path):
+    import signal
+    from swarm_fmu.mcaplog.recovery import McapWriteError
+    rec = BackgroundRecorder(tmp_path / "x.mcap", ("a",), ())
+    os.kill(rec._pid, signal.SIGKILL)
+    os.waitpid(rec._pid, 0)
+    from swarm_fmu.mcaplog import background
+    background._EXITING.discard(rec._pid)
+    rec.finish("ok")                                              # no exception here
+    with pytest.raises(McapWriteError, match="ended unexpectedly|Broken pipe"):
+        rec.close("ok")
+
+
+def test_execute_closes_the_plant_while_the_log_process_finishes_the_file(tmp_path, paper, monkeypatch):
+    from swarm_fmu.scenario.loader import load_scenario
+    from swarm_fmu_runner import plant_direct
+    from swarm_fmu_runner.assemble import execute
+    monkeypatch.setattr("swarm_fmu_runner.procs_policy.background_log", lambda plant=None, processes=1: "core")
+    order = []
+    for name in ("finish", "close"):
+        real = getattr(BackgroundRecorder, name)
+        monkeypatch.setattr(BackgroundRecorder, name,
+                            lambda self, *a, _real=real, _name=name, **k: order.append(_name) or _real(self, *a, **k))
+    closing = plant_direct.DirectPlant.close
+    monkeypatch.setattr(plant_direct.DirectPlant, "close", lambda self: order.append("plant") or closing(self))
+    res = execute(load_scenario(paper, ["simulation.t_end=0.2"]), tmp_path / "r.mcap", "direct")
+    assert res.status == "ok" and res.log == tmp_path / "r.mcap"
+    assert order == ["finish", "plant", "close"]
+
+
 @pytest.mark.parametrize("engine", ["fmu", "direct"])
 def test_a_sweeps_runs_write_their_logs_in_process(tmp_path, monkeypatch, fmu_dir, engine):
     """Even where a run alone would fork its log's process (the policy says yes here): forked per

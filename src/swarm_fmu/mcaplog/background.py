@@ -144,6 +144,7 @@ class BackgroundRecorder:
         self._poll = select.poll()
         self._poll.register(rr, select.POLLIN)
         self._closed, self._final, self._error, self._opened, self._ready = False, None, None, False, False
+        self._told = None              # finish(): True once the close is sent, or its McapWriteError
         self._buf = bytearray()
         self._steps, self._last_t = 0, None
 
@@ -261,9 +262,21 @@ class BackgroundRecorder:
         self._steps += 1
         self._last_t = t_ns
 
+    def finish(self, status: str = "ok", message: str | None = None) -> None:
+        """close()'s first half: the child told to finish the file (McapRecorder.close with
+        these arguments), not waited for; close() then waits for it and answers as it would
+        have (execute closes the plant in between). Nothing for a log not opened, or once told."""
+        if not self._opened or self._closed or self._told is not None:
+            return
+        try:
+            self._send(("close", status, message))
+            self._told = True
+        except McapWriteError as e:    # the child is gone: close() says so
+            self._told = e
+
     def close(self, status: str = "ok", message: str | None = None) -> Path:
-        """McapRecorder.close, done by the child; waits for it. (Started, never opened: ends
-        the process, returns None.)"""
+        """McapRecorder.close, done by the child; waits for it (after finish(), with finish's
+        status and message). (Started, never opened: ends the process, returns None.)"""
         if not self._opened:
             self.discard()
             return None
@@ -273,7 +286,10 @@ class BackgroundRecorder:
             return self._final
         self._closed = True
         try:
-            self._send(("close", status, message))
+            if self._told is None:
+                self._send(("close", status, message))
+            elif self._told is not True:
+                raise self._told
             got = self._answer()
         except McapWriteError:
             got = {}
