@@ -6,8 +6,10 @@ Prints the median over 5 runs of the mean µs per step for the paper's case
 (n = 4, all 12 directed links) and a ring (n = 64, L = 64), for both backends
 and for a naive baseline (a per-link Python loop over numpy rows that
 recomputes clamping and interpolation every step), plus the ratio to that
-baseline measured in the same run.  ``--sweep`` adds rings of growing size to
-locate the Python/numpy crossover (``network.PYTHON_MAX_LINKS``).
+baseline measured in the same run, each backend with its rows computed by rows.py and by the
+compiled rowsc (as swarm-run does where it is built); the ratio is auto's, as swarm-run runs
+it.  ``--sweep`` adds rings of growing size to locate the Python/numpy crossover
+(``network.PYTHON_MAX_LINKS``).
 """
 from __future__ import annotations
 
@@ -58,34 +60,51 @@ class Naive:
         return np.column_stack([K, S, Phi]).tolist()
 
 
-def us_per_step(make, s_seq, n_steps, runs=5):
-    """Median over `runs` of the mean µs per (push + coordination_rows) step."""
+def us_per_step(make, s_seq, n_steps, runs=5, compiled=None):
+    """Median over `runs` of the mean µs per (push + coordination_rows) step; ``compiled``: the
+    rows computed by that rowsc module (None: by rows.py)."""
+    from swarm_fmu.network import rows
     out = []
     for _ in range(runs):
+        rows.use_compiled(compiled)
         net = make()
         t0 = time.perf_counter()
         for k in range(n_steps + 1):
             net.push(k, s_seq[k])
             net.coordination_rows(k)
         out.append((time.perf_counter() - t0) / (n_steps + 1) * 1e6)
+    rows.use_compiled(None)
     return statistics.median(out)
+
+
+def rowsc():
+    """The compiled rows' module as swarm-run loads it (built if it is not), or None."""
+    from swarm_fmu import extension
+    from swarm_fmu_fmus.compiled_pyx import ROWS
+    return extension.load(ROWS.build(), ROWS.name, ROWS.fallback)
 
 
 def case(label, n, senders, receivers, n_steps, naive_steps):
     senders, receivers = np.asarray(senders), np.asarray(receivers)
     arrays = scenario(senders, receivers, n_steps)
     s_seq = np.random.default_rng(0).standard_normal((n_steps + 1, n, 3)).tolist()
-    res = {}
+    res, c = {}, rowsc()
     for b in ("python", "numpy"):
         res[b] = us_per_step(lambda: Network(n, senders, receivers, H, *arrays, backend=b),
                              s_seq, n_steps)
+        if c is not None:
+            res[b + "+C"] = us_per_step(lambda: Network(n, senders, receivers, H, *arrays, backend=b),
+                                        s_seq, n_steps, compiled=c)
     short = [a[:naive_steps + 1] for a in arrays]
     res["naive"] = us_per_step(lambda: Naive(n, senders, receivers, H, *short), s_seq,
                                naive_steps)
     auto = Network(n, senders, receivers, H, *short).backend
+    comp = (f"  with the rows in C: python {res['python+C']:6.1f}  numpy {res['numpy+C']:6.1f}"
+            if "python+C" in res else "  (rows in C not built)")
+    best = res.get(auto + "+C", res[auto])
     print(f"{label:<22} L={len(senders):<4} python {res['python']:7.1f}  numpy {res['numpy']:7.1f}"
-          f"  naive {res['naive']:8.1f} µs/step | auto={auto}: "
-          f"{res['naive'] / res[auto]:.1f}x faster than naive")
+          f"  naive {res['naive']:8.1f} µs/step{comp} | auto={auto}: "
+          f"{res['naive'] / best:.1f}x faster than naive")
 
 
 def main(argv):
