@@ -146,8 +146,10 @@ def logging_share(repeats, tmp, t_end=100.0):
     med = {log: [statistics.median(r[j] for r in rows) for j in range(4)] for log, rows in got.items()}
     (w1, c1, sink, child), (w0, c0, _, _) = med[True], med[False]
     pairs = [(a[0] - b[0]) / a[0] for a, b in zip(got[True], got[False])]   # each interleaved pair's share
+    pairs_cpu = [(a[1] - b[1]) / a[1] for a, b in zip(got[True], got[False])]
     return {"wall": (w1, w0), "cpu": (c1, c0), "share_wall": (w1 - w0) / w1, "share_cpu": (c1 - c0) / c1,
-            "sink": sink / c1, "child": child / c1, "kind": kind, "pairs": (min(pairs), max(pairs))}
+            "sink": sink / c1, "child": child / c1, "kind": kind, "pairs": (min(pairs), max(pairs)),
+            "pair_median": (statistics.median(pairs), statistics.median(pairs_cpu))}
 
 
 def logging_row(lg) -> tuple[str, bool]:
@@ -156,8 +158,11 @@ def logging_row(lg) -> tuple[str, bool]:
             f"{100 * lg['share_cpu']:.1f} % by this process's CPU time ({c1:.2f} vs {c0:.2f} s); in the sink and "
             f"close {100 * lg['sink']:.1f} %; the log's own process {100 * lg['child']:.1f} % more, on the other core; "
             f"by wall time, one interleaved pair at a time, from {100 * lg['pairs'][0]:.1f} % to {100 * lg['pairs'][1]:.1f} %"
-            " (the spread of this machine)")
-    return text, lg["share_wall"] <= 0.05 and lg["share_cpu"] <= 0.05
+            f" (the spread of this machine), the pairs' median {100 * lg['pair_median'][0]:.1f} % "
+            f"({100 * lg['pair_median'][1]:.1f} % by CPU time)")
+    # met only if all four are: the two arms' medians can fall in different phases of the
+    # machine (a share of -23 % came so), the two runs of a pair seldom do
+    return text, max(lg["share_wall"], lg["share_cpu"], *lg["pair_median"]) <= 0.05
 
 
 def ring(repeats, tmp, sizes):
