@@ -6,7 +6,7 @@ sinks swarm-run uses (MCAP every log_every steps, summary every step); plant con
 the end-of-run table are timed apart. The loop is split into: no sinks; the /pairs angles
 (the pairs output.pairs selects: all N(N-1)/2 up to 16 satellites, the linked ones above;
 all-pairs mode analysis.pair_angles_deg, timed by wrapping it); the rest.
-Baseline: N = 4 in the same invocation; target N = 64 <= 20x N = 4.
+Baseline: N = 4 in the same invocation; targets N = 64 <= 17x and N = 256 <= 70x N = 4 (TARGETS).
 
 Run: .venv/bin/python benchmarks/bench_scaling.py [--repeats 3] [--t-end 2] [--sizes 4 16 64]
 """
@@ -20,6 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 RING = ROOT / "scenarios" / "ring-64.yaml"
 _ORIGINAL = {}
+#: N -> the most N = N may cost against N = 4 (the performance issue's; bench_vs_monolith.py
+#: prints the same rows)
+TARGETS = {64: 17, 256: 70}
 
 
 class _Timed:
@@ -85,9 +88,10 @@ def main(argv=None):
     for n, m in med.items():
         print(f"{n:>4} {m['loop']:8.3f} {m['bare']:9.3f} {m['pairs']:8.3f} {100 * m['pairs'] / m['loop']:7.1f}% "
               f"{m['build']:8.2f} {m['table']:8.2f} {m['loop'] / med[base]['loop']:6.1f}x")
-    top = max(med)
-    ratio = med[top]["loop"] / med[base]["loop"]
-    print(f"N = {top} / N = {base}: {ratio:.1f}x (target <= 20x): {'PASS' if ratio <= 20 else 'FAIL'}")
+    for n, target in TARGETS.items():
+        if n in med and base == 4:
+            ratio = med[n]["loop"] / med[base]["loop"]
+            print(f"N = {n} / N = 4: {ratio:.1f}x (target <= {target}x): {'PASS' if ratio <= target else 'FAIL'}")
     return 0
 
 

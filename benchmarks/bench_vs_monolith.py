@@ -242,8 +242,9 @@ def main(argv=None):
     row("ring, FMU engine, N = 256 vs N = 4 (wall per simulated second)",
         f"{p['loop']:.2f} vs {b:.3f} s = {r256:.0f}x (pairs {100 * p['pairs'] / p['loop']:.0f} % of the loop; "
         f"end table {p['table']:.2f} s)",
-        "<= 70x (linear is 64x)", r256 <= 70)
-    row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", "<= 17x", r64 <= 17)
+        f"<= {bench_scaling.TARGETS[256]}x (linear is 64x)", r256 <= bench_scaling.TARGETS[256])
+    row("ring N = 64 vs N = 4", f"{rg[64]['loop']:.3f} s = {r64:.1f}x", f"<= {bench_scaling.TARGETS[64]}x",
+        r64 <= bench_scaling.TARGETS[64])
     row("ring N = 256, FMU engine, `--processes 2` vs 1 (wall per simulated second)",
         f"{pp[2]:.2f} vs {pp[1]:.2f} s = {pp[1] / pp[2]:.2f}x faster (round by round: "
         f"{', '.join(f'{x:.2f}x' for x in pp['rounds'])})", ">= 1.6x", pp[1] / pp[2] >= 1.6)
