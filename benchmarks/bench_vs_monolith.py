@@ -214,7 +214,9 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         wp = whole_process(R, tmp)
         fl = bench_fmi_floor.measure(R)
-        rg = ring(R, tmp, {4: 2.0, 64: 2.0, 256: 0.5 if args.quick else 1.0})
+        # simulated seconds per size: at least ~0.1 s of loop each (N = 4 takes ~5 ms per simulated
+        # second since the rows are in C: 2 s of it was a 10 ms loop, and a ratio of noise)
+        rg = ring(R, tmp, {4: 2.0 if args.quick else 20.0, 64: 4.0, 256: 0.5 if args.quick else 1.0})
         lg = logging_share(max(R, LOGGING_REPEATS), tmp, 20.0 if args.quick else 100.0)
         mem = memory_flat(tmp)
         pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
