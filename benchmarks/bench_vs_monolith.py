@@ -182,8 +182,8 @@ def memory_flat(tmp, t_ends=(100.0, 1000.0)):
 def processes(repeats, tmp, n=256, t_end=1.0):
     """Ring N, FMU engine with the sinks, wall per simulated second: P = 1 and P = 2 interleaved."""
     got = {1: [], 2: []}
-    for _ in range(repeats):
-        for p in got:
+    for r in range(repeats):
+        for p in ((1, 2) if r % 2 == 0 else (2, 1)):     # alternated, as bench_processes.py does
             got[p].append(bench_processes.one(n, p, t_end, tmp)["loop"])
     # the speed-up of each round alone (its P = 1 and P = 2 runs back to back): how far this
     # machine's speed drifts between rounds, which the medians above hide
@@ -219,7 +219,7 @@ def main(argv=None):
         rg = ring(R, tmp, {4: 2.0 if args.quick else 20.0, 64: 4.0, 256: 0.5 if args.quick else 1.0})
         lg = logging_share(max(R, LOGGING_REPEATS), tmp, 20.0 if args.quick else 100.0)
         mem = memory_flat(tmp)
-        pp = processes(R, tmp, t_end=0.5 if args.quick else 1.0)
+        pp = processes(R, tmp, t_end=0.5 if args.quick else 2.0)
     load1 = os.getloadavg()
     print(f"medians of {R}, interleaved; load average (1 min) {load0[0]:.1f} before, {load1[0]:.1f} after, "
           f"on {os.cpu_count()} cores")
