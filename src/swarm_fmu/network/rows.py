@@ -81,7 +81,7 @@ class CoordinationRows:
         """The rows of the block's step r, from the history as it is."""
         if _compiled is not None:
             b = self._cblock
-            if b is None or b.tables is not self._K:     # a new block of tables
+            if b is None or b.tables is not self._K or b.history is not self._hist:   # a new block
                 b = self._cblock = _compiled.Block(self._hist, self._K, self._idx, self._F, self.receivers)
             return b.rows(r)
         if self.backend == "numpy":

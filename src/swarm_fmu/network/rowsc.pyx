@@ -35,6 +35,7 @@ cdef inline void _add(double *o, double x, double y, double z, double kj, double
 cdef class Block:
     """A Network's history and one block of its tables; ``rows(r)``: step r's coordination rows."""
     cdef readonly object tables        # the K it was made of: rows.py makes a new Block for a new one
+    cdef readonly object history       # the history it reads (the same object for a Network's life)
     cdef list H_list                   # the python backend's history, or None
     cdef const double[:, ::1] H_arr    # the numpy backend's
     cdef const double[:, ::1] K, F
@@ -47,7 +48,7 @@ cdef class Block:
 
     def __cinit__(self, history, K, idx, F, receivers):
         self.acc = NULL
-        self.tables = K
+        self.tables, self.history = K, history
         self.K, self.F, self.rcv = K, F, receivers
         self.steps, self.n, self.L = self.K.shape[0], self.K.shape[1], self.rcv.shape[0]
         self.wide = idx.dtype.itemsize == 8
