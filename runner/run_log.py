@@ -119,9 +119,10 @@ def start_log(out, processes: int = 1) -> object | None:
 
 def close_log_and_plant(rec, plant, status: str, message: str):
     """Close the run's log and its plant: (the log's final path, the McapWriteError of the close
-    or None). A log's own process finishes the file while the plant closes (finish, then close
-    waits: a paper run's close took ~5 ms, its plant's ~10 ms, ad hoc), and exits while
-    close() answers (reap); in process, the log is closed first."""
+    or None). A log's own process is told to finish first (finish), so that it writes the file
+    and exits while the plant closes (a paper run's log took ~5 ms to finish, its plant ~10 ms
+    to close, ad hoc); close() then reads its answer and reap() its exit. In process, the log
+    is closed first."""
     own = hasattr(rec, "finish")
     final = err = None
     plant_closed = False
