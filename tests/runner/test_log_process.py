@@ -49,16 +49,96 @@ def test_policy(monkeypatch):
 def test_the_log_process_at_idle_priority_where_asked(idle, tmp_path):
     rec = BackgroundRecorder.start(idle=idle)
     try:
-        for _ in range(200):                                      # the child sets it first thing
-            policy = os.sched_getscheduler(rec._pid)
-            if policy == os.SCHED_IDLE or not idle:
-                break
-            time.sleep(0.01)
-        assert policy == (os.SCHED_IDLE if idle else os.SCHED_OTHER)
+        assert os.sched_getscheduler(rec._pid) == os.SCHED_OTHER   # its imports and open: normal
         rec.open(tmp_path / "x.mcap", ("a",), ())
-        assert rec.close("ok") == tmp_path / "x.mcap" and McapRecorder is not None
+        assert _policy_becomes(rec._pid, os.SCHED_IDLE) if idle else os.sched_getscheduler(rec._pid) == os.SCHED_OTHER
+        assert rec.close("ok") == tmp_path / "x.mcap"
     finally:
         rec.reap()
+
+
+def _policy_becomes(pid, policy, timeout=5.0) -> bool:
+    for _ in range(int(timeout / 0.01)):
+        if os.sched_getscheduler(pid) == policy:
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_an_idle_log_process_that_falls_behind_gets_its_normal_priority_back(tmp_path):
+    """Stopped (as busy programs beside the run would all but stop it), the idle child lets the
+    pipe fill; before the write that would wait for it, it is given SCHED_OTHER back. So a run
+    never waits on an idle-priority log (beside two busy loops that had made a run 6-15 times
+    slower)."""
+    import signal
+    from swarm_fmu.mcaplog import read_mcap
+    rec = BackgroundRecorder.start(idle=True)
+    rec.open(tmp_path / "x.mcap", ("a",), ())
+    assert _policy_becomes(rec._pid, os.SCHED_IDLE)
+    os.kill(rec._pid, signal.SIGSTOP)
+    resume = threading.Timer(1.0, os.kill, (rec._pid, signal.SIGCONT))
+    resume.start()
+    def step():
+        rec.write_step(len(written) * 10_000_000, [[0.1] * 22], ([0.0] * 3, [0.0] * 3), (), ())
+        written.append(1)
+    written = []
+    try:
+        while rec._idle:                                          # until a batch would not fit
+            step()
+            assert len(written) < 100_000
+        assert os.sched_getscheduler(rec._pid) == os.SCHED_OTHER  # given back while still stopped
+        assert rec._queued() > rec._pipe_size // 2
+    finally:
+        resume.join()
+    while not rec._idle:                                          # caught up: idle again
+        step()
+        time.sleep(0.001)
+        assert len(written) < 200_000
+    assert os.sched_getscheduler(rec._pid) == os.SCHED_IDLE
+    steps = len(written)
+    path = rec.close("ok")
+    rec.reap()
+    assert len(read_mcap(path)["/sat/a/state"]) == steps
+
+
+def test_an_idle_log_process_gets_its_normal_priority_back_to_finish(tmp_path):
+    import signal
+    rec = BackgroundRecorder.start(idle=True)
+    rec.open(tmp_path / "x.mcap", ("a",), ())
+    assert _policy_becomes(rec._pid, os.SCHED_IDLE)
+    os.kill(rec._pid, signal.SIGSTOP)                             # (so that it cannot exit yet)
+    try:
+        rec.finish("ok")
+        assert os.sched_getscheduler(rec._pid) == os.SCHED_OTHER
+    finally:
+        os.kill(rec._pid, signal.SIGCONT)
+    assert rec.close("ok") == tmp_path / "x.mcap"
+    rec.reap()
+
+
+def test_idle_only_where_the_normal_priority_can_be_given_back(tmp_path, monkeypatch):
+    """Where a process may not leave SCHED_IDLE again (no CAP_SYS_NICE, RLIMIT_NICE below 20),
+    the log's process stays at its normal priority: an idle one could not be helped."""
+    from swarm_fmu.mcaplog import log_process
+    real = os.sched_setscheduler
+
+    def no_way_back(pid, policy, param):
+        if policy != os.SCHED_IDLE and os.sched_getscheduler(pid) == os.SCHED_IDLE:
+            raise PermissionError(1, "Operation not permitted")
+        return real(pid, policy, param)
+    assert log_process.can_leave_idle()
+    monkeypatch.setattr(os, "sched_setscheduler", no_way_back)   # (the forked child has it too)
+    assert not log_process.can_leave_idle()
+    rec = BackgroundRecorder.start(idle=True)
+    rec.open(tmp_path / "x.mcap", ("a",), ())
+    try:
+        assert not rec._may_idle and not rec._idle
+        time.sleep(0.05)
+        assert os.sched_getscheduler(rec._pid) == os.SCHED_OTHER
+    finally:
+        rec.close("ok")
+        rec.reap()
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER             # the probe's thread, not this one
 
 
 def test_a_run_over_every_core_logs_from_a_process_at_idle_priority(tmp_path, monkeypatch, fmu_dir):

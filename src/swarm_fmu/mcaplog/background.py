@@ -27,70 +27,18 @@ import marshal
 import operator
 import os
 import select
-import struct
 from array import array
 from pathlib import Path
 
-from .links import STATE_FLOATS, LinkColumns, check_attachments, check_metadata
-from .log_process import _LEN, ORPHANED, RAW, RAW_HEAD, child as _child
+from .frames import LEN, RAW, RAW_FRAME, RAW_HEAD, column, error_from, plain, plain_state, write_all
+from .links import LinkColumns, check_attachments, check_metadata
+from .log_process import ORPHANED, child as _child, set_idle
 from .recovery import McapWriteError
 
 __all__ = ["BackgroundRecorder", "ORPHANED"]
 
-_RAW_FRAME = struct.Struct("<I" + RAW_HEAD.format.lstrip("<"))   #: a raw frame's length and head
 PIPE_BYTES = 1 << 20            #: the step pipe's capacity asked for (Linux F_SETPIPE_SZ)
 BATCH_BYTES = 1 << 16           #: frames gathered before one write into the pipe
-
-
-def _error(d: dict) -> McapWriteError:
-    e = McapWriteError(OSError(d["errno"], d["strerror"]), d["path"], d["file"], d["doing"], d["t_ns"])
-    e.kept = None if d["kept"] is None else Path(d["kept"])
-    e.finalized, e.steps_kept, e.t_kept_ns = d["finalized"], d["steps_kept"], d["t_kept_ns"]
-    return e
-
-
-def _plain(values, kind) -> list:
-    """A column as a list of plain ``kind`` values: a numpy array's tolist() (exact, and much
-    faster than converting its items one by one), else kind() of each item."""
-    return values.tolist() if type(values).__module__ == "numpy" else list(map(kind, values))
-
-
-def _column(values, kind):
-    """A link column for the pipe: a list as the bytes of an array of doubles (``kind`` float)
-    or of unsigned bytes (bool), made in C rather than value by value, with the values float()
-    and bool() give; bytes as they are (already native doubles, or bytes of 0 or 1:
-    Network.link_bytes); else plain (_plain)."""
-    if type(values) is bytes:
-        return ("d", values) if kind is float else ("B", values)
-    if type(values) is list:
-        try:
-            return ("d", array("d", values).tobytes()) if kind is float else ("B", array("B", values).tobytes())
-        except (TypeError, ValueError, OverflowError):   # not a float, or a truth value not 0/1
-            pass
-    return _plain(values, kind)
-
-
-def _plain_state(st) -> tuple:
-    """A state as plain floats, in its form: 22 flat, or McapRecorder's nested 8 (vectors and
-    theta_err_deg); a wrong shape stays wrong, for the child's McapRecorder to refuse."""
-    if len(st) == STATE_FLOATS:
-        return tuple(map(float, st))
-    return tuple(float(v) if not hasattr(v, "__len__") else tuple(map(float, v)) for v in st)
-
-
-def _write_all(fd: int, data: bytes):
-    """All of ``data`` into the pipe, even if a signal's exception (Ctrl-C) comes half-way: a
-    frame is never cut (the child would read garbage); the exception is raised after it."""
-    view, sent, pending = memoryview(data), 0, None
-    while sent < len(view):
-        try:
-            sent += os.write(fd, view[sent:])
-        except OSError:
-            raise
-        except BaseException as e:     # from a signal handler, before or after a whole write
-            pending = pending or e
-    if pending is not None:
-        raise pending
 
 
 class BackgroundRecorder:
@@ -125,9 +73,11 @@ class BackgroundRecorder:
         _reap()                        # earlier log processes that have exited since
         r, w = os.pipe()
         rr, rw = os.pipe()
+        self._pipe_size = 1 << 16
         try:
             import fcntl
             fcntl.fcntl(w, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+            self._pipe_size = fcntl.fcntl(w, fcntl.F_GETPIPE_SZ)
         except (ImportError, AttributeError, OSError):   # the default 64 KiB is fine too
             pass
         try:
@@ -145,6 +95,8 @@ class BackgroundRecorder:
         self._poll.register(rr, select.POLLIN)
         self._closed, self._final, self._error, self._opened, self._ready = False, None, None, False, False
         self._told = None              # finish(): True once the close is sent, or its McapWriteError
+        self._idle = False             # the child at idle priority now (open() says if it went idle)
+        self._may_idle = False         # its priority is the master's to toggle (_pace)
         self._buf = bytearray()
         self._steps, self._last_t = 0, None
 
@@ -172,10 +124,11 @@ class BackgroundRecorder:
             if "value_error" in got:
                 raise ValueError(got["value_error"])
             if "error" in got:
-                raise _error(got["error"])
+                raise error_from(got["error"])
             raise OSError(0, f"the log's process could not open the log: {got or 'it ended'}")
         r = got["ready"]
         self._ready = True
+        self._idle = self._may_idle = bool(r.get("idle"))
         self._path, self._part = Path(r["path"]), Path(r["part"])
         self._satellites, self._pair_names = tuple(r["satellites"]), tuple(r["pairs"])
         self._links = tuple(tuple(lk) for lk in r["links"])
@@ -208,8 +161,8 @@ class BackgroundRecorder:
         earlier step's) once it is known."""
         self._live()
         # plain values only (marshal): float() and bool() as McapRecorder._values applies them
-        self._write("step", t_ns, ([_plain_state(st) for st in states], [_plain(v, float) for v in reference],
-                                   _plain(extras, float)), pairs, links)
+        self._write("step", t_ns, ([plain_state(st) for st in states], [plain(v, float) for v in reference],
+                                   plain(extras, float)), pairs, links)
 
     def gather(self, size: int, states, reference, extras=()):
         """McapRecorder.gather, in the child: where write_raw's values are (``size`` doubles;
@@ -230,7 +183,7 @@ class BackgroundRecorder:
         t = operator.index(t_ns)
         n = RAW_HEAD.size + len(values) + len(link_floats) + len(link_flags)
         buf = self._buf
-        buf += _RAW_FRAME.pack(RAW | n, t, len(values), len(link_floats), len(link_flags))
+        buf += RAW_FRAME.pack(RAW | n, t, len(values), len(link_floats), len(link_flags))
         buf += values
         buf += link_floats
         buf += link_flags
@@ -246,12 +199,12 @@ class BackgroundRecorder:
 
     def _write(self, kind, t_ns, body, pairs, links):
         """A step's message: the links and pairs made plain here, the body as it is."""
-        columns = type(links) is LinkColumns       # sent as a tuple of columns (_column)
+        columns = type(links) is LinkColumns       # sent as a tuple of columns (column)
         if columns:
-            links = tuple(map(_column, links, (float, float, bool, bool, bool, bool)))
+            links = tuple(map(column, links, (float, float, bool, bool, bool, bool)))
         else:
             links = [(float(lk[0]), float(lk[1]), *map(bool, lk[2:])) for lk in links]
-        self._send((kind, operator.index(t_ns), body, None if pairs is None else _plain(pairs, float),
+        self._send((kind, operator.index(t_ns), body, None if pairs is None else plain(pairs, float),
                     links, columns), flush=False)
         self._sent(t_ns)
 
@@ -268,6 +221,7 @@ class BackgroundRecorder:
         have (execute closes the plant in between). Nothing for a log not opened, or once told."""
         if not self._opened or self._closed or self._told is not None:
             return
+        self._normal()                 # the run is over: the log gets every core it can
         try:
             self._send(("close", status, message))
             self._told = True
@@ -285,6 +239,7 @@ class BackgroundRecorder:
                 raise self._error
             return self._final
         self._closed = True
+        self._normal()
         try:
             if self._told is None:
                 self._send(("close", status, message))
@@ -300,7 +255,7 @@ class BackgroundRecorder:
             self._final = Path(got["closed"])
             return self._final
         if "close_error" in got:
-            self._error = _error(got["close_error"])
+            self._error = error_from(got["close_error"])
             self._final = self._error.kept
             raise self._error
         if "value_error" in got:
@@ -321,7 +276,7 @@ class BackgroundRecorder:
         frame = marshal.dumps(msg)
         if len(frame) >= RAW:          # (a length that big would read as a raw frame's)
             raise ValueError(f"a message of {len(frame)} bytes for the log's process: too large")
-        self._buf += _LEN.pack(len(frame))
+        self._buf += LEN.pack(len(frame))
         self._buf += frame
         if flush or len(self._buf) >= BATCH_BYTES:
             self._flush()
@@ -330,13 +285,44 @@ class BackgroundRecorder:
         """The frames gathered so far down the pipe at once: one wake-up of the child per
         BATCH_BYTES, not per step (measured: a write that wakes the other core costs ~25 us here)."""
         data, self._buf = bytes(self._buf), bytearray()
+        if self._may_idle:
+            self._pace(len(data))
         try:
-            _write_all(self._w, data)
+            write_all(self._w, data)
         except OSError as e:           # the child is gone (EPIPE)
             if not self._ready:        # before its log exists: a plain OSError (open() says so)
                 raise OSError(e.errno, f"the log's process ended before opening the log: {e.strerror}") from None
             self._error = self._lost("writing", e)
             raise self._error from None
+
+    def _queued(self) -> int:
+        """Bytes in the pipe that the child has not read yet."""
+        import fcntl
+        import termios
+        n = array("i", [0])
+        try:
+            fcntl.ioctl(self._w, termios.FIONREAD, n, True)
+        except OSError:
+            return 0
+        return n[0]
+
+    def _pace(self, n: int):
+        """An idle child that has fallen behind (``n`` more bytes would not fit in the pipe: the
+        write would wait for it) back at normal priority; idle again once it has caught up (a
+        quarter of the pipe left to read). Busy programs beside the run would otherwise leave
+        an idle child almost no time, and the run waiting for it (6-15 times slower beside two
+        busy loops, measured)."""
+        queued = self._queued()
+        if self._idle and queued + n > self._pipe_size:
+            self._idle = not set_idle(self._pid, False)
+        elif not self._idle and queued < self._pipe_size // 4:
+            self._idle = set_idle(self._pid, True)
+
+    def _normal(self):
+        """The child at normal priority for good (the run is over)."""
+        if self._idle:
+            set_idle(self._pid, False)
+        self._idle = self._may_idle = False
 
     def _answer(self) -> dict:
         line = self._r.readline()
@@ -345,7 +331,7 @@ class BackgroundRecorder:
     def _notice(self):
         got = self._answer()
         if "notice" in got:
-            self._error = _error(got["notice"]) if "errno" in got["notice"] else \
+            self._error = error_from(got["notice"]) if "errno" in got["notice"] else \
                 McapWriteError(OSError(0, got["notice"]["bug"]), self._path, self._part, "writing", self._last_t)
             raise self._error
         if not got:                    # EOF: the child died

@@ -9,48 +9,26 @@ returns into the caller's code and leaves by ``os._exit``. The parent's side: ba
 from __future__ import annotations
 
 import json
-import marshal
 import os
 import signal
-import struct
-from array import array
+import threading
 
+from .frames import error_fields, read_frame, uncolumn
 from .links import LinkColumns
 from .recovery import McapWriteError
 
-_LEN = struct.Struct("<I")      #: a frame's length, before it
-#: a length with this bit set: a raw step frame (BackgroundRecorder.write_raw), not marshal data
-RAW = 1 << 31
-#: a raw step frame's head: t_ns, then the byte lengths of the values, the link floats, the link flags
-RAW_HEAD = struct.Struct("<qIII")
 _SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: what the child writes as the log's message when the simulating process ended without closing
 ORPHANED = ("the simulating process ended without closing the log (killed or crashed); the log"
             " holds every step it had sent")
 
 
-def _error_fields(e: McapWriteError) -> dict:
-    return {"errno": e.errno, "strerror": e.strerror, "path": str(e.path), "file": str(e.file),
-            "doing": e.doing, "t_ns": e.t_ns, "kept": None if e.kept is None else str(e.kept),
-            "finalized": e.finalized, "steps_kept": e.steps_kept, "t_kept_ns": e.t_kept_ns}
-
-
-def _uncolumn(c):
-    """background._column's value back: the list of floats or of bools."""
-    if type(c) is not tuple:
-        return c
-    code, data = c
-    return array("d", data).tolist() if code == "d" else list(map(bool, data))
-
-
 def child(r: int, rw: int, keep, stepc=None, idle: bool = False):
     """The log's process: import the writer (and load the compiled encoder ``stepc``), make the
     recorder when told to (``open``), write every step it is sent, close when told or when the
-    pipe ends; at idle priority if ``idle``. Leaves by os._exit: no atexit handler, no inherited
+    pipe ends; the steps at idle priority if ``idle``. Leaves by os._exit: no atexit handler, no inherited
     buffer flushed."""
     try:
-        if idle:
-            _idle_priority()
         for s in _SIGNALS:             # the simulating process says when the log ends
             signal.signal(s, signal.SIG_IGN)
         for fd in _open_fds():         # another process's pipe held here would hide its EOF
@@ -68,21 +46,25 @@ def child(r: int, rw: int, keep, stepc=None, idle: bool = False):
 
         def say(**what):
             out.write(json.dumps(what) + "\n")
-        msg = _frame(inp)
+        msg = read_frame(inp)
         if msg is None or msg[0] != "open":   # discarded before it opened a log
             os._exit(0)
         _, args, kwargs = msg
         try:
             rec = McapRecorder(*args, **kwargs)
         except McapWriteError as e:
-            say(error=_error_fields(e))
+            say(error=error_fields(e))
             os._exit(0)
         except (ValueError, TypeError) as e:
             say(value_error=str(e))
             os._exit(0)
+        idle = idle and can_leave_idle()
         say(ready={"path": str(rec.path), "part": str(rec.part_path), "satellites": list(rec.satellites),
                    "links": [list(lk) for lk in rec.links], "pairs": list(rec.pair_names),
-                   "stale_parts": [(str(a), None if b is None else str(b), n) for a, b, n in rec.stale_parts]})
+                   "stale_parts": [(str(a), None if b is None else str(b), n) for a, b, n in rec.stale_parts],
+                   "idle": idle})
+        if idle:                       # its imports and the log's open at normal priority, while the
+            set_idle(0, True)          # simulating process makes its plant; the steps at idle
         _serve(inp, rec, say)
     except BaseException:              # noqa: BLE001 - the child must never return into the caller's code
         pass
@@ -90,40 +72,37 @@ def child(r: int, rw: int, keep, stepc=None, idle: bool = False):
         os._exit(0)
 
 
-def _idle_priority():
-    """This process runs only when a core has nothing else to do: SCHED_IDLE, else (no such
-    policy here) the lowest nice value."""
+def set_idle(pid: int, idle: bool) -> bool:
+    """Process (or thread) ``pid`` (0: the caller) at SCHED_IDLE, which runs only when a core has
+    nothing else to do, or back at SCHED_OTHER; False where that is not allowed here."""
     try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        os.sched_setscheduler(pid, os.SCHED_IDLE if idle else os.SCHED_OTHER, os.sched_param(0))
+        return True
     except (AttributeError, OSError):
-        try:
-            os.nice(19)
-        except OSError:
-            pass
+        return False
 
 
-def _frame(inp):
-    """The next message on the pipe, None at its end (a frame cut short included: the
-    simulating process died writing it). A raw step frame comes as ("raw", t, values, link
-    floats, link flags), its three strings as they were written."""
-    head = inp.read(4)
-    if len(head) < 4:
-        return None
-    n = _LEN.unpack(head)[0]
-    body = inp.read(n & ~RAW)
-    if len(body) < n & ~RAW:
-        return None
-    if not n & RAW:
-        return marshal.loads(body)
-    t, nv, nf, nb = RAW_HEAD.unpack_from(body)
-    a = RAW_HEAD.size              # (lengths that do not add up: a values or links refused)
-    return "raw", t, body[a:a + nv], body[a + nv:a + nv + nf], body[a + nv + nf:]
+def can_leave_idle() -> bool:
+    """Whether this process could be given SCHED_OTHER back after SCHED_IDLE (CAP_SYS_NICE, or
+    RLIMIT_NICE of 20 or more): tried on a thread of its own (the policy is per thread). A log
+    process goes idle only then, because the simulating process must be able to give it its
+    normal priority back when it falls behind: busy programs beside the run would starve an idle
+    one, and the run waiting for it (6-15 times slower beside two busy loops, measured)."""
+    ok = []
+
+    def probe():
+        if set_idle(0, True) and set_idle(0, False):
+            ok.append(True)
+    t = threading.Thread(target=probe)
+    t.start()
+    t.join()
+    return bool(ok)
 
 
 def _serve(inp, rec, say):
     failed, refused = False, None
     while True:
-        msg = _frame(inp)
+        msg = read_frame(inp)
         if msg is None:                # the simulating process is gone without closing
             try:
                 rec.close("failed", ORPHANED)
@@ -138,7 +117,7 @@ def _serve(inp, rec, say):
             try:
                 say(closed=str(rec.close(status, message=message)))
             except McapWriteError as e:
-                say(close_error=_error_fields(e))
+                say(close_error=error_fields(e))
             except ValueError as e:
                 say(value_error=str(e))
             return
@@ -152,7 +131,7 @@ def _serve(inp, rec, say):
             elif kind == "step":
                 _, t, (states, reference, extras), angles, links, columns = msg
                 if columns:
-                    links = LinkColumns(*map(_uncolumn, links))
+                    links = LinkColumns(*map(uncolumn, links))
                 rec.write_step(t, states, reference, angles, links, extras)
             elif kind == "pairs":
                 rec.measures_pairs(msg[1])
@@ -160,7 +139,7 @@ def _serve(inp, rec, say):
                 rec.gather(*msg[1:])
         except McapWriteError as e:
             failed = True
-            say(notice=_error_fields(e))
+            say(notice=error_fields(e))
         except Exception as e:         # noqa: BLE001 - a bad step: said, and the log ends failed at close
             at = f"the step at t_ns = {t}" if t is not None else f"its {kind!r} message"
             failed, refused = True, f"the log refused {at}: {e!r}"
