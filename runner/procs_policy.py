@@ -101,10 +101,12 @@ def background_log(plant=None, cpus: int | None = None, threads: int | None = No
     (``plant.processes``, or ``processes`` for a plant not made yet):
 
     - CORE when a core is free next to them;
-    - IDLE when they take every core and P >= 2: the log's process runs at idle priority
-      (SCHED_IDLE), in the moments the lock-stepped processes wait for one another, instead of
-      on the master's critical path (ring of 256, P = 2 on 2 cores: 0.143 against 0.174 s per
-      simulated second in process, medians of 5 alternated rounds; docs/processes.md);
+    - IDLE when they take every core and P >= 2: the log's process writes the steps at idle
+      priority (SCHED_IDLE), in the moments the lock-stepped processes wait for one another,
+      instead of on the master's critical path (ring of 256, P = 2 on 2 cores: 0.143 against
+      0.174 s per simulated second in process, medians of 5 alternated rounds;
+      docs/processes.md), with its normal priority back whenever it falls behind
+      (BackgroundRecorder._pace);
     - None with one process and no free core (it would wait for nothing but the run).
 
     ``SWARM_FMU_LOG_PROCESS`` = 0 keeps the log in process, = 1 asks for CORE where it would be None."""
