@@ -37,15 +37,17 @@ def one(n, processes, t_end, tmp):
     from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S, summary_sink
-    from swarm_fmu_runner.assemble import make_plant, open_recorder
+    from swarm_fmu_runner.assemble import make_plant, open_recorder, start_log
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
     sim = sc.simulation
+    out = Path(tmp) / f"ring{n}-{processes}.mcap"
     t0 = time.perf_counter()
+    started = start_log(out, processes)  # as execute(): the log's process forked before the plant is made
     plant, net = make_plant(sc, "fmu", processes=processes), make_network(sc)
     build = time.perf_counter() - t0
     try:
-        rec = open_recorder(sc, Path(tmp) / f"ring{n}-{processes}.mcap", "fmu", plant=plant)   # as swarm-run does
+        rec = open_recorder(sc, out, "fmu", plant=plant, started=started)   # as swarm-run does
         sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary_sink.SummarySink(sc)]
         t0 = time.perf_counter()
         run(sc, plant, net, sinks)

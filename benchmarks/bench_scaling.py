@@ -43,14 +43,16 @@ def one(n, t_end, tmp, sinks_on=True):
     from swarm_fmu.scenario.loader import load_scenario
     from swarm_fmu_runner import sinks as S, summary_sink
     from swarm_fmu_runner.assemble import make_network   # the rows compiled, as swarm-run
-    from swarm_fmu_runner.assemble import make_plant, open_recorder
+    from swarm_fmu_runner.assemble import make_plant, open_recorder, start_log
     from swarm_fmu_runner.master import run
     sc = load_scenario(RING, [f"satellites.generate.count={n}", f"simulation.t_end={t_end}"])
     sim = sc.simulation
+    out = Path(tmp) / f"ring{n}.mcap"
     t0 = time.perf_counter()
+    started = start_log(out)             # as execute(): the log's process forked before the plant is made
     plant, net = make_plant(sc, "fmu"), make_network(sc)
     build = time.perf_counter() - t0
-    rec = open_recorder(sc, Path(tmp) / f"ring{n}.mcap", "fmu", plant=plant)   # as swarm-run does (its own process where a core is free)
+    rec = open_recorder(sc, out, "fmu", plant=plant, started=started)   # as swarm-run does (its own process where a core is free)
     summary = summary_sink.SummarySink(sc)
     timed = S.pair_angles_deg = _Timed(_ORIGINAL.setdefault("pairs", S.pair_angles_deg))
     sinks = [S.McapSink(rec, sim.log_every, sim.n_steps), summary] if sinks_on else []
