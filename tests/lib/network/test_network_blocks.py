@@ -97,7 +97,9 @@ def test_any_block_size_gives_the_whole_grid_numbers_bit_for_bit(data, backend):
     assert drive(blocks, hist) == want
     ahead = Network.from_source(n, snd, rcv, H, N, source, backend=backend, faults=faults, block=block)
     assert drive(ahead, hist, ahead=True) == want            # rows computed a step ahead where they can be
-    assert ahead.rows_ahead <= N - 1
+    # at most every step but the blocks' first steps after step 0, whose tables push makes (a
+    # lost sample at step 1 lets step 1 be ahead: N - 1 was too tight, hypothesis found N = 1)
+    assert ahead.rows_ahead <= N + 1 - len(range(block, N + 1, block))
     assert blocks.warnings == whole.warnings and blocks.clamp_count.tolist() == whole.clamp_count.tolist()
     assert blocks._R <= max(N + 1 if block > N else 0, 2 + int(np.ceil((max(d.max(), 0) + 0.1) / H)))
 
