@@ -24,6 +24,8 @@ class Pyx:
     def __init__(self, name: str, package: str, folder: str, what: str, fallback: str):
         self.name, self.package, self.folder, self.what, self.fallback = name, package, folder, what, fallback
         self.notified = False
+        #: the client's build of it, shipped to this Dask worker (runner.sweep.ship), or None
+        self.shipped: Path | None = None
 
     def source(self) -> Path:
         pkg = importlib.import_module(self.package)
@@ -45,8 +47,22 @@ class Pyx:
         from .build import cache_root
         return Path(cache or cache_root()) / self.folder / k
 
+    def fits(self) -> str | None:
+        """What a build of this module must have been made for to load here: the interpreter's
+        ABI and version, and the .pyx (its sha256); None if its source is not installed."""
+        if not self.source().is_file():
+            return None
+        import hashlib
+        return (f"{sysconfig.get_config_var('EXT_SUFFIX')} {sys.version_info[0]}.{sys.version_info[1]} "
+                f"{hashlib.sha256(self.source().read_bytes()).hexdigest()[:16]}")
+
     def path(self, cache=None) -> Path | None:
-        """The compiled extension module if it is built (never builds), else None."""
+        """The compiled extension module: the one shipped to this worker, else the build cache's
+        if it is built (never builds), else None."""
+        if compiled_core.pure_requested():
+            return None
+        if self.shipped is not None and self.shipped.is_file():
+            return self.shipped
         k = self.key()
         if k == "pure":
             return None

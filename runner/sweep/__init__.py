@@ -146,7 +146,7 @@ def run_sweep(scenario, args) -> int:
                else {"mode": "return", "inline_max": inline_max})
         if not own_fmus:
             shipment = {"fmus": ship.pack_fmus(fmu_paths) if fmu_paths else None,
-                        "scenario": ship.pack_scenario(scenario)}
+                        "scenario": ship.pack_scenario(scenario), "compiled": ship.pack_compiled()}
             tasks = shipped(tasks, shipment, how)
         try:
             session = connect(args.scheduler, workers)

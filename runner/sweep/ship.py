@@ -6,7 +6,10 @@ log back (its bytes, or chunks of them for a large one).
   the bytes of every .fmu and BUILD-HASH of the client's build, and the scenario: the sweep
   file with its ``extends`` merged in (``loader.merged_text``) and the file as written. On the
   worker the FMUs go to a cache folder named by the build's hash (kept across worker restarts;
-  files already there with the right sha256 are not written again).
+  files already there with the right sha256 are not written again). Also the client's compiled
+  modules (the log's encoder, the network's rows: ``pack_compiled``), which a worker uses
+  where they fit it (the same interpreter ABI and .pyx: ``Pyx.fits``); elsewhere it runs its
+  own build of them, or their Python (the same bytes and floats, slower).
 - **Logs** (worker -> client): a worker writes a run's MCAP into its own temporary space. A log
   of at most ``inline_max`` bytes comes back inside the task's result; a larger one is held on
   the worker and pulled by the client in chunks of ``chunk`` bytes (``read_chunk``), then
@@ -63,6 +66,40 @@ def pack_fmus(fmu_paths: dict) -> dict:
     return {"hash": h.hexdigest()[:32], "build": build, "files": files}
 
 
+def pack_compiled() -> list[dict]:
+    """The client's compiled modules, where they are built: each one's bytes and what a worker
+    checks before it loads them (compiled_pyx.Pyx.fits)."""
+    from swarm_fmu_fmus.compiled_pyx import ALL
+    out = []
+    for ext in ALL:
+        path = ext.path()
+        if path is not None:
+            out.append({"name": ext.name, "file": path.name, "data": path.read_bytes(), "fits": ext.fits()})
+    return out
+
+
+def install_compiled(items: list[dict]) -> list[str]:
+    """The shipped compiled modules that fit this worker, written into its cache (by their
+    sha256) and made the ones its runs load (Pyx.shipped); the names of those."""
+    from swarm_fmu_fmus.compiled_pyx import ALL
+    mine = {ext.name: ext for ext in ALL}
+    used = []
+    with _LOCK:
+        for item in items:
+            ext = mine.get(item["name"])
+            if ext is None or item["fits"] is None or item["fits"] != ext.fits():
+                continue                   # another interpreter or version of the project
+            path = worker_cache_root() / "compiled" / digest(item["data"])[:32] / item["file"]
+            if not (path.is_file() and sha256_file(path) == digest(item["data"])):
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.parent / f".{item['file']}.{secrets.token_hex(4)}.tmp"
+                tmp.write_bytes(item["data"])
+                os.replace(tmp, path)
+            ext.shipped = path
+            used.append(ext.name)
+    return used
+
+
 def pack_scenario(scenario) -> dict:
     """The sweep's scenario as text: merged with its bases, and the file as written."""
     from swarm_fmu.scenario.loader import merged_text
@@ -108,6 +145,8 @@ def install_scenario(scenario: dict):
 def install(shipment: dict):
     if shipment.get("fmus"):
         install_fmus(shipment["fmus"])
+    if shipment.get("compiled"):
+        install_compiled(shipment["compiled"])
     install_scenario(shipment["scenario"])
 
 
@@ -191,7 +230,11 @@ def drop_held(tokens=None, prefix=None) -> int:
 
 def forget() -> None:
     """Drop what was shipped to this process and its FMU cache folder (benchmarks, tests)."""
+    from swarm_fmu_fmus.compiled_pyx import ALL
     with _LOCK:
         _SHIPPED_FMUS.clear()
         _SHIPPED_SCENARIOS.clear()
+        for ext in ALL:
+            ext.shipped = None
         shutil.rmtree(worker_cache_root() / "fmus", ignore_errors=True)
+        shutil.rmtree(worker_cache_root() / "compiled", ignore_errors=True)

@@ -34,3 +34,14 @@ def table():
     between two makings of the same run (wall time, worker)."""
     import pandas as pd
     return lambda path: pd.read_csv(path).drop(columns=["wall_s", "worker"])
+
+
+@pytest.fixture(autouse=True)
+def _no_shipped_modules_left():
+    """A worker running in this process (a LocalCluster of threads) installs the client's
+    compiled modules here (compiled_pyx.Pyx.shipped): undone after each test, so that no later
+    test in this process loads them from the worker's folder."""
+    yield
+    from swarm_fmu_fmus.compiled_pyx import ALL
+    for ext in ALL:
+        ext.shipped = None

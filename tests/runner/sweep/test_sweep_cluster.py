@@ -238,6 +238,11 @@ def test_a_worker_that_shares_no_file_and_joins_late(cluster, work):
         assert all(v == [not ISOLATED] * 2 for v in seen.values()), seen
         left = c.run(lambda: [str(x) for x in Path.cwd().rglob("*.mcap")])
         assert all(v == [] for v in left.values()), left         # nothing written where it runs
+        # with an empty build cache of its own, its runs loaded the client's compiled modules
+        loaded = c.run(lambda: sorted(Path(p).name.split(".")[0] for p, m in
+                                      __import__("swarm_fmu.extension", fromlist=["x"])._LOADED.items() if m))
+        from swarm_fmu_fmus.compiled_pyx import ALL
+        assert all(v == sorted(e.name for e in ALL if e.path()) for v in loaded.values()), loaded
     assert df["worker"].nunique() == 1
 
 
