@@ -2,7 +2,7 @@
 """A logged step's Message records in C: gathered.StepGather.texts, the template filled in and
 the records' headers (chunk.OpenChunk._append), the same bytes with no Python object per value.
 
-It is compiled once per machine, with the compiled core (swarm_fmu_fmus.compiled_log); where it
+It is compiled once per machine, with the compiled core (swarm_fmu_fmus.compiled_pyx.LOG); where it
 could not be, gathered.py and chunk.py do this work in Python, and they are its oracle: the tests
 require the same bytes from both (tests/lib/mcaplog/test_mcap_stepc.py).
 

@@ -73,7 +73,7 @@ class McapRecorder:
     :param zstd_level: the chunks' zstd compression level (1: as small as 3 on these messages,
         in half the time; benchmarks/bench_mcap.py).
     :param stepc: the path of the compiled step encoder (stepc.pyx, built by swarm-fmu's build:
-        swarm_fmu_fmus.compiled_log), with which write_raw and write_step make a step's records
+        swarm_fmu_fmus.compiled_pyx.LOG), with which write_raw and write_step make a step's records
         in C; None, or where it cannot be loaded (one line on stderr then): in Python. The same
         bytes.
     """
