@@ -42,3 +42,27 @@ def test_the_fmu_code_contract_names_every_module_an_fmu_bundles():
     fmu = next(c for c in contracts if c["name"].startswith("The FMU scripts use only"))
     bundled = [f.stem for f in base_files()] + [Path(s).stem for s in SCRIPTS.values()] + [NETWORK.stem]
     assert sorted(fmu["source_modules"]) == sorted(f"swarm_fmu_fmus.{m}" for m in bundled)
+
+
+def test_a_wheel_carries_every_file_a_build_reads():
+    """pyproject's package-data names every file of the packages that is not Python but that
+    a build reads (the loader's C, the core's .pxd, the .pyx modules), so that an installed
+    project, a Dask worker's say, has them too (its compiled modules' check reads the .pyx)."""
+    import fnmatch
+    import tomllib
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    dirs, data = conf["package-dir"], conf["package-data"]
+
+    def folder(pkg):
+        top, *rest = pkg.split(".")
+        return ROOT / dirs.get(top, dirs[""] + "/" + top) / "/".join(rest)
+    missing = []
+    for pkg in conf["packages"]:
+        base = folder(pkg)
+        for f in sorted(p for p in base.rglob("*") if p.suffix in (".c", ".h", ".pyx", ".pxd")):
+            rel = f.relative_to(base).as_posix()
+            if not any(fnmatch.fnmatch(rel, pat) for pat in data.get(pkg, ())) and \
+                    not any(f.is_relative_to(folder(sub)) for sub in conf["packages"] if sub.startswith(pkg + ".")):
+                missing.append(f"{pkg}: {rel}")
+    assert missing == []
+    assert data["swarm_fmu.network"] == ["*.pyx"] and "loader/*.c" in data["swarm_fmu_fmus"]
