@@ -1,1 +1,0 @@
-"""The paper reproduced: every case and sweep, the figures and the tables (`make reproduce`)."""
