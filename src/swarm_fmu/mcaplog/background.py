@@ -63,8 +63,9 @@ class BackgroundRecorder:
     def start(cls, stepc=None, idle: bool = False) -> "BackgroundRecorder":
         """The process, forked now; ``stepc``: the compiled encoder open() will name, loaded
         there while it waits (its first load, ~1 ms, is then not in open()'s answer); ``idle``:
-        it runs at idle priority (SCHED_IDLE, else nice 19), only when a core has nothing else
-        to do."""
+        after the open, it writes the steps at idle priority (SCHED_IDLE) where it may leave it
+        again (log_process.can_leave_idle), and _pace gives it its normal priority back when it
+        falls behind."""
         self = cls.__new__(cls)
         self._start(stepc, idle)
         return self

@@ -43,17 +43,16 @@ def _pair_names(sats, want) -> tuple:
     n = len(sats)
     if want is None:
         return tuple(f"{sats[i]}-{sats[j]}" for i in range(n) for j in range(i + 1, n))
-    index = {}
-    for i, name in enumerate(sats):
-        index.setdefault(name, []).append(i)
+    index = {name: i for i, name in enumerate(sats)}      # (the names are unique: check_names)
     found = set()
     for p in want:
         if type(p) is not str:
             continue
         at = p.find("-")
         while at >= 0:                          # every split of the name into two satellites' names
-            for i in index.get(p[:at], ()):
-                found.update((i, j) for j in index.get(p[at + 1:], ()) if i < j)
+            i, j = index.get(p[:at], n), index.get(p[at + 1:], -1)   # (unknown: never i < j)
+            if i < j:
+                found.add((i, j))
             at = p.find("-", at + 1)
     return tuple(f"{sats[i]}-{sats[j]}" for i, j in sorted(found))
 

@@ -126,8 +126,8 @@ class Network(LinkViews, CoordinationRows):
 
     def _setup(self, n_sats, senders, receivers, h, n_steps, source, backend, faults, block,
                problems, checked, delays):
-        snd = np.ascontiguousarray(np.asarray(senders, dtype=np.int64).reshape(-1))
-        rcv = np.ascontiguousarray(np.asarray(receivers, dtype=np.int64).reshape(-1))  # (rowsc reads it)
+        snd = np.ascontiguousarray(senders, dtype=np.int64).reshape(-1)
+        rcv = np.ascontiguousarray(receivers, dtype=np.int64).reshape(-1)   # (rowsc reads it)
         L, n = snd.size, int(n_sats)
         problems = argument_problems(n_sats, snd, rcv, h, n_steps, block, backend, problems)
         if faults is not None and not problems:
