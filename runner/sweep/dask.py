@@ -230,17 +230,23 @@ def _receive(client, output, info: dict, chunk: int):
         if worker not in _workers(client):
             raise LogLost(f"the worker {worker} holding it is gone")
 
+        dropped = False
+
         def chunks():
+            nonlocal dropped
             for offset in range(0, info["size"], chunk):
-                got = client.run(ship.read_chunk, token, offset, chunk, workers=[worker], on_error="return")
+                last = offset + chunk >= info["size"]
+                got = client.run(ship.read_chunk, token, offset, chunk, last, workers=[worker], on_error="return")
                 data = got.get(worker)
                 if not isinstance(data, bytes):
                     raise LogLost(f"reading it from {worker} failed: {data!r}")
+                dropped = last
                 yield data
         try:
             output.receive(name, chunks(), info["size"], info["sha256"])
         finally:
-            client.run(ship.drop_held, [token], workers=[worker], on_error="ignore")
+            if not dropped:                 # the last read drops it; else (a failure, an empty log) here
+                client.run(ship.drop_held, [token], workers=[worker], on_error="ignore")
     except LogLost:
         raise
     except Exception as exc:                # LogMismatch, a connection lost half-way, ...

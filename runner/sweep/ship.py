@@ -17,6 +17,10 @@ log back (its bytes, or chunks of them for a large one).
   file atomically after checking both. With an fsspec output the worker puts the file there
   itself and the client checks that it is there, with that size.
 
+The FMUs travel as one zstd frame whose window spans all of them: they carry the same shared
+libraries and core, so each of those crosses the network once (``squeeze``; measured on this
+project's build, 2.68 MB of FMUs make 0.95 MB in ~2 ms, unpacked in under 1 ms).
+
 Environment knobs (read on the client): ``SWARM_FMU_LOG_INLINE_MAX`` (bytes, default 64 MiB)
 and ``SWARM_FMU_LOG_CHUNK`` (bytes, default 16 MiB).
 """
@@ -29,6 +33,8 @@ import shutil
 import tempfile
 import threading
 from pathlib import Path
+
+import zstandard
 
 from .output import FsspecOutput, sha256_file
 
@@ -52,29 +58,62 @@ def digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+#: zstd level of the shipment: 2 is within 1 % of 3's size here, in three quarters of the time
+LEVEL = 2
+
+
+def squeeze(parts: list[bytes]) -> bytes:
+    """The parts, concatenated, as one checksummed zstd frame whose window spans them all (up to
+    zstd's default decoder limit, 128 MiB), so what repeats across parts is sent once."""
+    total = sum(map(len, parts))
+    window = min(27, max(10, total.bit_length()))
+    params = zstandard.ZstdCompressionParameters.from_level(LEVEL, window_log=window, write_checksum=1)
+    return zstandard.ZstdCompressor(compression_params=params).compress(b"".join(parts))
+
+
+def unsqueeze(blob: bytes, sizes: list[int]) -> list[bytes]:
+    """The parts of ``squeeze`` back, given their sizes; ValueError if the frame does not hold
+    exactly that many bytes (or fails its checksum: zstandard.ZstdError)."""
+    data = zstandard.ZstdDecompressor().decompress(blob, max_output_size=sum(sizes))
+    if len(data) != sum(sizes):
+        raise ValueError(f"the shipment holds {len(data)} bytes, not the {sum(sizes)} it lists")
+    out, at = [], 0
+    for n in sizes:
+        out.append(data[at:at + n])
+        at += n
+    return out
+
+
 # ---- the shipment: built on the client --------------------------------------------------------
 
 def pack_fmus(fmu_paths: dict) -> dict:
-    """{"hash", "build", "files": {model: (file name, bytes)}} of the client's FMU build."""
+    """{"hash", "build", "files": {model: (file name, size, sha256)}, "blob": squeeze(their
+    bytes)} of the client's FMU build, the files in the order of "files"."""
     folder = Path(next(iter(fmu_paths.values()))).parent
     marker = folder / "BUILD-HASH"
     build = marker.read_text() if marker.exists() else ""
-    files = {model: (Path(p).name, Path(p).read_bytes()) for model, p in fmu_paths.items()}
+    data = {model: Path(p).read_bytes() for model, p in fmu_paths.items()}
+    sha = {model: digest(b) for model, b in data.items()}
     h = hashlib.sha256(build.encode())
-    for model in sorted(files):
-        h.update(model.encode() + b"\0" + digest(files[model][1]).encode())
-    return {"hash": h.hexdigest()[:32], "build": build, "files": files}
+    for model in sorted(data):
+        h.update(model.encode() + b"\0" + sha[model].encode())
+    return {"hash": h.hexdigest()[:32], "build": build,
+            "files": {model: (Path(p).name, len(data[model]), sha[model]) for model, p in fmu_paths.items()},
+            "blob": squeeze(list(data.values()))}
 
 
 def pack_compiled() -> list[dict]:
-    """The client's compiled modules, where they are built: each one's bytes and what a worker
-    checks before it loads them (compiled_pyx.Pyx.fits)."""
+    """The client's compiled modules, where they are built: each one's bytes (``squeeze``d, in
+    "data", and their "size") and what a worker checks before it loads them
+    (compiled_pyx.Pyx.fits)."""
     from swarm_fmu_fmus.compiled_pyx import ALL
     out = []
     for ext in ALL:
         path = ext.path()
         if path is not None:
-            out.append({"name": ext.name, "file": path.name, "data": path.read_bytes(), "fits": ext.fits()})
+            data = path.read_bytes()
+            out.append({"name": ext.name, "file": path.name, "data": squeeze([data]), "size": len(data),
+                        "fits": ext.fits()})
     return out
 
 
@@ -89,11 +128,13 @@ def install_compiled(items: list[dict]) -> list[str]:
             ext = mine.get(item["name"])
             if ext is None or item["fits"] is None or item["fits"] != ext.fits():
                 continue                   # another interpreter or version of the project
-            path = worker_cache_root() / "compiled" / digest(item["data"])[:32] / item["file"]
-            if not (path.is_file() and sha256_file(path) == digest(item["data"])):
+            [data] = unsqueeze(item["data"], [item["size"]])
+            sha = digest(data)
+            path = worker_cache_root() / "compiled" / sha[:32] / item["file"]
+            if not (path.is_file() and sha256_file(path) == sha):
                 path.parent.mkdir(parents=True, exist_ok=True)
                 tmp = path.parent / f".{item['file']}.{secrets.token_hex(4)}.tmp"
-                tmp.write_bytes(item["data"])
+                tmp.write_bytes(data)
                 os.replace(tmp, path)
             ext.shipped = path
             used.append(ext.name)
@@ -121,12 +162,14 @@ def install_fmus(bundle: dict) -> dict:
             return _SHIPPED_FMUS[bundle["hash"]]
         folder = worker_cache_root() / "fmus" / bundle["hash"]
         folder.mkdir(parents=True, exist_ok=True)
-        paths = {}
-        for model, (name, data) in bundle["files"].items():
+        paths, datas = {}, None
+        for k, (model, (name, size, sha)) in enumerate(bundle["files"].items()):
             path = folder / name
-            if not (path.is_file() and path.stat().st_size == len(data) and sha256_file(path) == digest(data)):
+            if not (path.is_file() and path.stat().st_size == size and sha256_file(path) == sha):
+                if datas is None:          # unpacked (and checksummed) only when a file is missing
+                    datas = unsqueeze(bundle["blob"], [f[1] for f in bundle["files"].values()])
                 tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp"
-                tmp.write_bytes(data)
+                tmp.write_bytes(datas[k])
                 os.replace(tmp, path)
             paths[model] = path
         marker = folder / "BUILD-HASH"
@@ -211,11 +254,15 @@ def send_log(path: Path, how: dict) -> dict:
     return info
 
 
-def read_chunk(token: str, offset: int, size: int) -> bytes:
-    """``size`` bytes at ``offset`` of a held log (run by the client with ``client.run``)."""
+def read_chunk(token: str, offset: int, size: int, last: bool = False) -> bytes:
+    """``size`` bytes at ``offset`` of a held log (run by the client with ``client.run``); with
+    ``last`` the log is dropped once they are read (one round trip fewer than ``drop_held``)."""
     with open(_HELD[token], "rb") as fh:
         fh.seek(offset)
-        return fh.read(size)
+        data = fh.read(size)
+    if last:
+        drop_held([token])
+    return data
 
 
 def drop_held(tokens=None, prefix=None) -> int:

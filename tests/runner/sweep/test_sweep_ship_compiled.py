@@ -10,10 +10,12 @@ def test_the_compiled_modules_go_to_a_worker_they_fit(tmp_path, monkeypatch, ste
     items = ship.pack_compiled()
     by_name = {i["name"]: i for i in items}
     assert sorted(by_name) == ["rowsc", "stepc"]
+    built = {ext.name: ext.path().read_bytes() for ext in compiled_pyx.ALL}
+    assert all(len(by_name[n]["data"]) < by_name[n]["size"] == len(built[n]) for n in built)   # compressed
     try:
         assert ship.install_compiled(items) == ["stepc", "rowsc"]
         for ext in compiled_pyx.ALL:
-            assert ext.path() == ext.shipped and ext.shipped.read_bytes() == by_name[ext.name]["data"]
+            assert ext.path() == ext.shipped and ext.shipped.read_bytes() == built[ext.name]
             assert tmp_path / "worker" in ext.shipped.parents
         assert ship.install_compiled(items) == ["stepc", "rowsc"]          # again: nothing rewritten
         monkeypatch.setenv(compiled_core.PURE_ENV, "1")
