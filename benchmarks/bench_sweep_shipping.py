@@ -4,8 +4,9 @@ scenarios/montecarlo.yaml (run 0, t_end = 100 s) on that worker. Target: <= 5 %.
 
 On a LocalCluster of 1 worker process (its own TMPDIR, so its FMU cache starts empty):
 - the run itself, as a task that writes its log where it is told (no shipping; the baseline);
-- FMUs + scenario: ``register_plugin(Shipment)`` with an empty cache on the worker (pickling,
-  client -> scheduler -> worker, writing and hashing the .fmu files there), with the client's
+- FMUs + scenario: packing them (reading, hashing, compressing) and ``register_plugin(Shipment)``
+  with an empty cache on the worker (pickling, client -> scheduler -> worker, unpacking and
+  writing the .fmu files there), with the client's
   compiled modules (the log's encoder, the network's rows) as a sweep ships them;
 - the log back, inline (the default below 64 MiB) and pulled in chunks (16 MiB): a worker task
   ``send_log`` on a copy of the run's own log, then the client's checked atomic write, minus
@@ -65,15 +66,18 @@ def main(argv=None):
                 os.environ["TMPDIR"] = old_tmpdir
             tempfile.tempdir = None
         try:
-            payload = {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc), "compiled": ship.pack_compiled()}
-            size_fmus = (sum(len(b) for _, b in payload["fmus"]["files"].values())
-                         + sum(len(item["data"]) for item in payload["compiled"]))
-            # FMUs + scenario out, with an empty cache each time
+            def pack():
+                return {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc), "compiled": ship.pack_compiled()}
+            payload = pack()
+            size_fmus = (sum(f[1] for f in payload["fmus"]["files"].values())
+                         + sum(item["size"] for item in payload["compiled"]))
+            wire = len(payload["fmus"]["blob"]) + sum(len(item["data"]) for item in payload["compiled"])
+            # FMUs + scenario packed (read, hashed, compressed) and out, with an empty cache each time
             t_fmus = []
             for k in range(args.repeats):
                 client.run(ship.forget)
                 t0 = time.perf_counter()
-                client.register_plugin(Shipment(payload), name=f"bench-shipment-{k}")
+                client.register_plugin(Shipment(pack()), name=f"bench-shipment-{k}")
                 t_fmus.append(time.perf_counter() - t0)
                 client.unregister_worker_plugin(f"bench-shipment-{k}")
             client.register_plugin(Shipment(payload), name="bench-shipment")
@@ -127,7 +131,8 @@ def main(argv=None):
           f" medians of {args.repeats} (runs: {args.runs}); load average {os.getloadavg()[0]:.2f}")
     print(f"  run (baseline task, log written in place): {run_s:7.3f} s inside the worker,"
           f" {med(t_base):.3f} s submit to result")
-    print(f"  FMUs, compiled modules + scenario out ({size_fmus / 1e6:.2f} MB, empty cache): {fm * 1e3:7.1f} ms   samples "
+    print(f"  FMUs, compiled modules + scenario packed and out ({size_fmus / 1e6:.2f} MB, {wire / 1e6:.2f} MB"
+          f" compressed, empty cache): {fm * 1e3:7.1f} ms   samples "
           + ", ".join(f"{x * 1e3:.0f}" for x in t_fmus))
     print(f"  log back ({size_log / 1e6:.2f} MB) inline:   {li * 1e3:7.1f} ms   samples "
           + ", ".join(f"{x * 1e3:.0f}" for x in t_inline))
