@@ -73,11 +73,13 @@ def main(argv=None):
                          + sum(item["size"] for item in payload["compiled"]))
             wire = len(payload["fmus"]["blob"]) + sum(len(item["data"]) for item in payload["compiled"])
             # FMUs + scenario packed (read, hashed, compressed) and out, with an empty cache each time
-            t_fmus = []
+            t_fmus, t_pack = [], []
             for k in range(args.repeats):
                 client.run(ship.forget)
                 t0 = time.perf_counter()
-                client.register_plugin(Shipment(pack()), name=f"bench-shipment-{k}")
+                packed = pack()
+                t_pack.append(time.perf_counter() - t0)
+                client.register_plugin(Shipment(packed), name=f"bench-shipment-{k}")
                 t_fmus.append(time.perf_counter() - t0)
                 client.unregister_worker_plugin(f"bench-shipment-{k}")
             client.register_plugin(Shipment(payload), name="bench-shipment")
@@ -134,6 +136,8 @@ def main(argv=None):
     print(f"  FMUs, compiled modules + scenario packed and out ({size_fmus / 1e6:.2f} MB, {wire / 1e6:.2f} MB"
           f" compressed, empty cache): {fm * 1e3:7.1f} ms   samples "
           + ", ".join(f"{x * 1e3:.0f}" for x in t_fmus))
+    print(f"    of which packing them on the client (once per sweep): {med(t_pack) * 1e3:.1f} ms; out to the worker and"
+          f" installed there: {med([a - b for a, b in zip(t_fmus, t_pack)]) * 1e3:.1f} ms")
     print(f"  log back ({size_log / 1e6:.2f} MB) inline:   {li * 1e3:7.1f} ms   samples "
           + ", ".join(f"{x * 1e3:.0f}" for x in t_inline))
     print(f"  log back in {chunk >> 20} MiB chunks:      {lc * 1e3:7.1f} ms   samples "
