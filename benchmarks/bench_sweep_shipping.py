@@ -66,9 +66,7 @@ def main(argv=None):
                 os.environ["TMPDIR"] = old_tmpdir
             tempfile.tempdir = None
         try:
-            def pack():
-                return {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc), "compiled": ship.pack_compiled()}
-            payload = pack()
+            payload = ship.pack(fmu_paths, sc)
             size_fmus = (sum(f[1] for f in payload["fmus"]["files"].values())
                          + sum(item["size"] for item in payload["compiled"]))
             wire = len(payload["fmus"]["blob"]) + sum(len(item["data"]) for item in payload["compiled"])
@@ -77,7 +75,7 @@ def main(argv=None):
             for k in range(args.repeats):
                 client.run(ship.forget)
                 t0 = time.perf_counter()
-                packed = pack()
+                packed = ship.pack(fmu_paths, sc)
                 t_pack.append(time.perf_counter() - t0)
                 client.register_plugin(Shipment(packed), name=f"bench-shipment-{k}")
                 t_fmus.append(time.perf_counter() - t0)
@@ -179,7 +177,7 @@ def sweep_ab(args, tmp: Path, fmu_paths):
                 tasks = tasks_for(sc, planner, plans, out, "fmu", fmu_paths)
                 shipment = None
                 if way == "shipped":
-                    shipment = {"fmus": ship.pack_fmus(fmu_paths), "scenario": ship.pack_scenario(sc), "compiled": ship.pack_compiled()}
+                    shipment = ship.pack(fmu_paths, sc)
                     tasks = shipped(tasks, shipment, {"mode": "return", "inline_max": ship.log_limits()[0]})
                 rows = []
                 t0 = time.perf_counter()

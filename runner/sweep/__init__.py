@@ -145,8 +145,7 @@ def run_sweep(scenario, args) -> int:
         how = ({"mode": "fsspec", "url": output.url} if output.url is not None
                else {"mode": "return", "inline_max": inline_max})
         if not own_fmus:
-            shipment = {"fmus": ship.pack_fmus(fmu_paths) if fmu_paths else None,
-                        "scenario": ship.pack_scenario(scenario), "compiled": ship.pack_compiled()}
+            shipment = ship.pack(fmu_paths, scenario)
             tasks = shipped(tasks, shipment, how)
         try:
             session = connect(args.scheduler, workers)

@@ -104,7 +104,7 @@ def pack_fmus(fmu_paths: dict) -> dict:
 
 def pack_compiled() -> list[dict]:
     """The client's compiled modules, where they are built: each one's bytes (``squeeze``d, in
-    "data", and their "size") and what a worker checks before it loads them
+    "data", with their "size" and "sha256") and what a worker checks before it loads them
     (compiled_pyx.Pyx.fits)."""
     from swarm_fmu_fmus.compiled_pyx import ALL
     out = []
@@ -113,7 +113,7 @@ def pack_compiled() -> list[dict]:
         if path is not None:
             data = path.read_bytes()
             out.append({"name": ext.name, "file": path.name, "data": squeeze([data]), "size": len(data),
-                        "fits": ext.fits()})
+                        "sha256": digest(data), "fits": ext.fits()})
     return out
 
 
@@ -128,17 +128,20 @@ def install_compiled(items: list[dict]) -> list[str]:
             ext = mine.get(item["name"])
             if ext is None or item["fits"] is None or item["fits"] != ext.fits():
                 continue                   # another interpreter or version of the project
-            [data] = unsqueeze(item["data"], [item["size"]])
-            sha = digest(data)
-            path = worker_cache_root() / "compiled" / sha[:32] / item["file"]
-            if not (path.is_file() and sha256_file(path) == sha):
+            path = worker_cache_root() / "compiled" / item["sha256"][:32] / item["file"]
+            if not (path.is_file() and sha256_file(path) == item["sha256"]):   # unpacked only then
                 path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.parent / f".{item['file']}.{secrets.token_hex(4)}.tmp"
-                tmp.write_bytes(data)
-                os.replace(tmp, path)
+                _put(path, unsqueeze(item["data"], [item["size"]])[0])
             ext.shipped = path
             used.append(ext.name)
     return used
+
+
+def pack(fmu_paths, scenario) -> dict:
+    """A sweep's shipment: its FMUs (None for the direct engine, no ``fmu_paths``), its
+    scenario and the client's compiled modules (``install`` puts them in place on a worker)."""
+    return {"fmus": pack_fmus(fmu_paths) if fmu_paths else None, "scenario": pack_scenario(scenario),
+            "compiled": pack_compiled()}
 
 
 def pack_scenario(scenario) -> dict:
@@ -155,6 +158,13 @@ def worker_cache_root() -> Path:
     return Path(tempfile.gettempdir()) / f"swarm-fmu-worker-{os.getuid() if hasattr(os, 'getuid') else 0}"
 
 
+def _put(path: Path, data: bytes):
+    """``data`` as the file ``path``, atomically (another worker process may read it meanwhile)."""
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
 def install_fmus(bundle: dict) -> dict:
     """Write the bundle's FMUs into this machine's cache (by hash); {model: Path}."""
     with _LOCK:
@@ -168,15 +178,11 @@ def install_fmus(bundle: dict) -> dict:
             if not (path.is_file() and path.stat().st_size == size and sha256_file(path) == sha):
                 if datas is None:          # unpacked (and checksummed) only when a file is missing
                     datas = unsqueeze(bundle["blob"], [f[1] for f in bundle["files"].values()])
-                tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp"
-                tmp.write_bytes(datas[k])
-                os.replace(tmp, path)
+                _put(path, datas[k])
             paths[model] = path
         marker = folder / "BUILD-HASH"
         if not marker.is_file() or marker.read_text() != bundle["build"]:
-            tmp = folder / f".BUILD-HASH.{secrets.token_hex(4)}.tmp"
-            tmp.write_text(bundle["build"])
-            os.replace(tmp, marker)
+            _put(marker, bundle["build"].encode())
         _SHIPPED_FMUS[bundle["hash"]] = paths
         return paths
 

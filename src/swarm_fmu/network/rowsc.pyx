@@ -1,7 +1,7 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
 """The network's per-step coordination rows (rows.CoordinationRows._rows) in C.
 
-It is compiled once per machine, with the compiled core (swarm_fmu_fmus.compiled_rows); where it
+It is compiled once per machine, with the compiled core (swarm_fmu_fmus.compiled_pyx.ROWS); where it
 could not be, rows.py computes the rows in Python, and rows.py is its oracle: the tests require
 the same floats from both, for both backends, faults included (tests/lib/network/test_rowsc.py).
 
